@@ -1,0 +1,441 @@
+//! Global assembly: the sparsity pattern of the reduced (free-coordinate) system and the
+//! element scatter map are built once; each evaluation adds element forces into global vectors
+//! and element matrices straight into the matrix values through the map (no allocation).
+
+use crate::element::{evaluate, ElementOutput, KernelError, Workspace};
+use crate::math::*;
+use crate::model::{Dof, Load, Model};
+
+/// Marks a matrix entry that belongs to a constrained coordinate.
+const SKIP: u32 = u32::MAX;
+
+/// Assembly data and workspaces for one model.
+pub struct Assembly {
+    /// Number of free coordinates.
+    pub n: usize,
+    /// Compressed sparse columns (full pattern, both triangles, rows sorted).
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+    /// Index of the transposed entry of each stored entry.
+    pub transpose: Vec<usize>,
+    /// Position of each diagonal entry in `vals`.
+    pub diag: Vec<usize>,
+    /// Element scatter map: `nel * 576` value positions (row-major 24x24), SKIP if constrained.
+    scatter: Vec<u32>,
+    /// The consistent mass matrix on the pattern (kg).
+    pub mass_vals: Vec<f64>,
+    /// The matrix being assembled.
+    pub vals: Vec<f64>,
+    ws: Workspace,
+    out: Box<ElementOutput>,
+    /// Element global coordinates (nel x 24).
+    pub elem_dofs: Vec<[usize; 24]>,
+    /// True when the last assembled matrix is symmetric by construction.
+    pub symmetric: bool,
+}
+
+/// Global coordinate of local column `col` of element nodes `nodes`.
+#[inline]
+fn global_dof(nodes: &[usize; 4], col: usize) -> usize {
+    let j = col / 3;
+    6 * nodes[j / 2] + 3 * (j % 2) + col % 3
+}
+
+/// Errors of an evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AssemblyError {
+    /// The kernel of an element failed (non-finite values, EAS block singular).
+    Element { element: usize, error: KernelError },
+    /// An external load or spring produced a non-finite value.
+    NonFinite,
+}
+
+impl std::fmt::Display for AssemblyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AssemblyError::Element { element, error } => {
+                write!(f, "element {element}: {}", match error {
+                    KernelError::NonFinite => "non-finite internal force (the state diverged)",
+                    KernelError::EasSingular => "EAS block not positive definite",
+                })
+            }
+            AssemblyError::NonFinite => write!(f, "non-finite external force"),
+        }
+    }
+}
+
+impl Assembly {
+    /// Builds the pattern, transpose map, scatter map and mass values for `model`.
+    pub fn new(model: &Model) -> Assembly {
+        let n = model.free.len();
+        let nel = model.mesh.elements.len();
+        let mut elem_dofs = Vec::with_capacity(nel);
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for e in 0..nel {
+            let nodes = model.mesh.elements[e];
+            let mut g = [0usize; 24];
+            let mut fr = Vec::with_capacity(24);
+            for col in 0..24 {
+                g[col] = global_dof(&nodes, col);
+                if let Dof::Free(i) = model.dofs[g[col]] {
+                    fr.push(i);
+                }
+            }
+            for &c in &fr {
+                cols[c].extend_from_slice(&fr);
+            }
+            elem_dofs.push(g);
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for (c, col) in cols.iter_mut().enumerate() {
+            col.push(c);
+            col.sort_unstable();
+            col.dedup();
+            row_idx.extend_from_slice(col);
+            col_ptr.push(row_idx.len());
+        }
+        drop(cols);
+        let find = |r: usize, c: usize| -> usize {
+            let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+            col_ptr[c] + s.binary_search(&r).expect("entry in pattern")
+        };
+        let mut transpose = vec![0; row_idx.len()];
+        let mut diag = vec![0; n];
+        for c in 0..n {
+            for k in col_ptr[c]..col_ptr[c + 1] {
+                let r = row_idx[k];
+                transpose[k] = find(c, r);
+                if r == c {
+                    diag[c] = k;
+                }
+            }
+        }
+        let mut scatter = vec![SKIP; nel * 576];
+        for e in 0..nel {
+            let g = &elem_dofs[e];
+            for a in 0..24 {
+                let Dof::Free(ra) = model.dofs[g[a]] else { continue };
+                for b in 0..24 {
+                    let Dof::Free(cb) = model.dofs[g[b]] else { continue };
+                    scatter[e * 576 + a * 24 + b] = find(ra, cb) as u32;
+                }
+            }
+        }
+        let mut mass_vals = vec![0.0; row_idx.len()];
+        for e in 0..nel {
+            let m8 = &model.elements[e].mass8;
+            for a in 0..24 {
+                for b in 0..24 {
+                    if a % 3 != b % 3 {
+                        continue;
+                    }
+                    let k = scatter[e * 576 + a * 24 + b];
+                    if k != SKIP {
+                        mass_vals[k as usize] += m8[a / 3][b / 3];
+                    }
+                }
+            }
+        }
+        for (node, &m) in model.point_mass.iter().enumerate() {
+            for d in 0..3 {
+                if let Dof::Free(i) = model.dofs[6 * node + d] {
+                    mass_vals[diag[i]] += m;
+                }
+            }
+        }
+        let max_pts = model.elements.iter().map(|e| e.points.len()).max().unwrap_or(0);
+        let nnz = row_idx.len();
+        Assembly {
+            n,
+            col_ptr,
+            row_idx,
+            transpose,
+            diag,
+            scatter,
+            mass_vals,
+            vals: vec![0.0; nnz],
+            ws: Workspace::new(max_pts),
+            out: Box::default(),
+            elem_dofs,
+            symmetric: true,
+        }
+    }
+
+    /// Internal forces of elements and springs at (x, v) into `f` (all coordinates, zeroed
+    /// first). With `want_h`, sets `vals` to `ck K + cd D` of the same (K, D: stiffness and
+    /// damping tangents). Stores the EAS parameters in `eas` (element-major, per layer).
+    /// Returns the elastic strain energy (J).
+    #[allow(clippy::too_many_arguments)]
+    pub fn internal(
+        &mut self,
+        model: &Model,
+        x: &[f64],
+        v: &[f64],
+        ck: f64,
+        cd: f64,
+        want_h: bool,
+        eas: &mut [[f64; 5]],
+        f: &mut [f64],
+    ) -> Result<f64, AssemblyError> {
+        f.fill(0.0);
+        if want_h {
+            self.vals.fill(0.0);
+            self.symmetric = model.section.damping == 0.0;
+        }
+        let nl = model.section.layers.len();
+        let mut energy = 0.0;
+        for e in 0..model.elements.len() {
+            let g = &self.elem_dofs[e];
+            let mut q = [[0.0; 3]; 8];
+            let mut qd = [[0.0; 3]; 8];
+            for j in 0..8 {
+                for d in 0..3 {
+                    q[j][d] = x[g[3 * j + d]];
+                    qd[j][d] = v[g[3 * j + d]];
+                }
+            }
+            evaluate(
+                &model.elements[e],
+                &q,
+                &qd,
+                ck,
+                cd,
+                want_h,
+                &mut self.ws,
+                &mut eas[e * nl..(e + 1) * nl],
+                &mut self.out,
+            )
+            .map_err(|error| AssemblyError::Element { element: e, error })?;
+            energy += self.out.energy;
+            for a in 0..24 {
+                f[g[a]] += self.out.f[a];
+            }
+            if want_h {
+                let map = &self.scatter[e * 576..(e + 1) * 576];
+                for a in 0..24 {
+                    let row = &self.out.h[a];
+                    let m = &map[a * 24..a * 24 + 24];
+                    for b in 0..24 {
+                        let k = m[b];
+                        if k != SKIP {
+                            self.vals[k as usize] += row[b];
+                        }
+                    }
+                }
+            }
+        }
+        for s in &model.springs {
+            for d in 0..3 {
+                let gi = 6 * s.node + d;
+                f[gi] += s.k[d] * (x[gi] - s.anchor[d]) + s.c[d] * v[gi];
+                energy += 0.5 * s.k[d] * (x[gi] - s.anchor[d]).powi(2);
+                if want_h {
+                    if let Dof::Free(i) = model.dofs[gi] {
+                        self.vals[self.diag[i]] += ck * s.k[d] + cd * s.c[d];
+                    }
+                }
+            }
+        }
+        Ok(energy)
+    }
+
+    /// External forces at time `t` and state `x` into `f` (zeroed first): loads scaled by
+    /// `scale` (the static load factor; 1 in dynamics) and gravity. With `want_h`, subtracts
+    /// `ck dF/dx` of follower loads from `vals`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn external(
+        &mut self,
+        model: &Model,
+        t: f64,
+        x: &[f64],
+        inputs: &[f64],
+        scale_factor: f64,
+        ck: f64,
+        want_h: bool,
+        f: &mut [f64],
+    ) -> Result<(), AssemblyError> {
+        f.fill(0.0);
+        let gvec = model.gravity;
+        if gvec != [0.0; 3] {
+            for (e, el) in model.elements.iter().enumerate() {
+                let g = &self.elem_dofs[e];
+                for j in 0..8 {
+                    for d in 0..3 {
+                        f[g[3 * j + d]] += scale_factor * el.weight8[j] * gvec[d];
+                    }
+                }
+            }
+            for (node, &m) in model.point_mass.iter().enumerate() {
+                for d in 0..3 {
+                    f[6 * node + d] += scale_factor * m * gvec[d];
+                }
+            }
+        }
+        for load in &model.loads {
+            match load {
+                Load::NodalForce { nodes, force, profile, inputs: ins } => {
+                    let p = profile.value(t) * scale_factor;
+                    for &nd in nodes {
+                        for d in 0..3 {
+                            let extra = ins[d].map(|i| inputs[i]).unwrap_or(0.0);
+                            f[6 * nd + d] += p * force[d] + scale_factor * extra;
+                        }
+                    }
+                }
+                Load::Nodal { forces, profile } => {
+                    let p = profile.value(t) * scale_factor;
+                    for (nd, fv) in forces {
+                        for d in 0..3 {
+                            f[6 * nd + d] += p * fv[d];
+                        }
+                    }
+                }
+                Load::NodalMoment { nodes, moment, profile, inputs: ins } => {
+                    let p = profile.value(t) * scale_factor;
+                    let mut mv = [0.0; 3];
+                    for d in 0..3 {
+                        mv[d] = p * moment[d] + scale_factor * ins[d].map(|i| inputs[i]).unwrap_or(0.0);
+                    }
+                    for &nd in nodes {
+                        let dv = [x[6 * nd + 3], x[6 * nd + 4], x[6 * nd + 5]];
+                        let d2 = dot(&dv, &dv);
+                        let fd = scale(&cross(&mv, &dv), 1.0 / d2);
+                        for d in 0..3 {
+                            f[6 * nd + 3 + d] += fd[d];
+                        }
+                        if want_h {
+                            // dF/dD = ([M]x |D|^2 - (M x D) 2 D^T) / |D|^4
+                            let mx = [[0.0, -mv[2], mv[1]], [mv[2], 0.0, -mv[0]], [-mv[1], mv[0], 0.0]];
+                            let mxd = cross(&mv, &dv);
+                            for a in 0..3 {
+                                let Dof::Free(ra) = model.dofs[6 * nd + 3 + a] else { continue };
+                                for b in 0..3 {
+                                    let Dof::Free(cb) = model.dofs[6 * nd + 3 + b] else { continue };
+                                    let dfab = (mx[a][b] * d2 - 2.0 * mxd[a] * dv[b]) / (d2 * d2);
+                                    let k = self.find(ra, cb);
+                                    self.vals[k] -= ck * dfab;
+                                }
+                            }
+                            self.symmetric = false;
+                        }
+                    }
+                }
+                Load::Pressure { elements, pressure, profile } => {
+                    let p = pressure * profile.value(t) * scale_factor;
+                    if p == 0.0 {
+                        continue;
+                    }
+                    for &e in elements {
+                        self.pressure_element(model, e, p, x, ck, want_h, f);
+                    }
+                    if want_h {
+                        self.symmetric = false;
+                    }
+                }
+            }
+        }
+        if f.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(AssemblyError::NonFinite)
+        }
+    }
+
+    fn find(&self, r: usize, c: usize) -> usize {
+        let s = &self.row_idx[self.col_ptr[c]..self.col_ptr[c + 1]];
+        self.col_ptr[c] + s.binary_search(&r).expect("entry in pattern")
+    }
+
+    /// Follower pressure on the mid-surface of element `e`: f_k = p int S_k (r_xi x r_eta).
+    #[allow(clippy::too_many_arguments)]
+    fn pressure_element(&mut self, model: &Model, e: usize, p: f64, x: &[f64], ck: f64, want_h: bool, f: &mut [f64]) {
+        use crate::element::shape::{derivatives, gauss, values};
+        let nodes = model.mesh.elements[e];
+        let r: Vec<V3> = nodes.iter().map(|&n| [x[6 * n], x[6 * n + 1], x[6 * n + 2]]).collect();
+        let (gp, gw) = gauss(2);
+        let mut kk = [[[[0.0; 3]; 3]; 4]; 4];
+        for (ie, eta) in gp.iter().enumerate() {
+            for (ix, xi) in gp.iter().enumerate() {
+                let w = gw[ie] * gw[ix] * p;
+                let s = values(*xi, *eta);
+                let (dx, de) = derivatives(*xi, *eta);
+                let mut rx = [0.0; 3];
+                let mut re = [0.0; 3];
+                for k in 0..4 {
+                    rx = add(&rx, &scale(&r[k], dx[k]));
+                    re = add(&re, &scale(&r[k], de[k]));
+                }
+                let n = cross(&rx, &re);
+                for k in 0..4 {
+                    for d in 0..3 {
+                        f[6 * nodes[k] + d] += w * s[k] * n[d];
+                    }
+                }
+                if want_h {
+                    // d(rx x re)/dr_j = -S_j,xi [re]x + S_j,eta [rx]x
+                    let skew = |v: &V3| [[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]];
+                    let (sre, srx) = (skew(&re), skew(&rx));
+                    for k in 0..4 {
+                        for j in 0..4 {
+                            for a in 0..3 {
+                                for b in 0..3 {
+                                    kk[k][j][a][b] += w * s[k] * (-dx[j] * sre[a][b] + de[j] * srx[a][b]);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if want_h {
+            for k in 0..4 {
+                for j in 0..4 {
+                    for a in 0..3 {
+                        let Dof::Free(ra) = model.dofs[6 * nodes[k] + a] else { continue };
+                        for b in 0..3 {
+                            let Dof::Free(cb) = model.dofs[6 * nodes[j] + b] else { continue };
+                            let idx = self.find(ra, cb);
+                            self.vals[idx] -= ck * kk[k][j][a][b];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// `out = M a` over all coordinates (elements' consistent mass plus point masses).
+    pub fn mass_times(&self, model: &Model, a: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for (e, el) in model.elements.iter().enumerate() {
+            let g = &self.elem_dofs[e];
+            for i in 0..8 {
+                for j in 0..8 {
+                    let m = el.mass8[i][j];
+                    for d in 0..3 {
+                        out[g[3 * i + d]] += m * a[g[3 * j + d]];
+                    }
+                }
+            }
+        }
+        for (node, &m) in model.point_mass.iter().enumerate() {
+            for d in 0..3 {
+                out[6 * node + d] += m * a[6 * node + d];
+            }
+        }
+    }
+
+    /// Replaces `vals` by its symmetric part (used when a symmetric tangent is requested).
+    pub fn symmetrize(&mut self) {
+        for k in 0..self.vals.len() {
+            let t = self.transpose[k];
+            if t > k {
+                let m = 0.5 * (self.vals[k] + self.vals[t]);
+                self.vals[k] = m;
+                self.vals[t] = m;
+            }
+        }
+        self.symmetric = true;
+    }
+}

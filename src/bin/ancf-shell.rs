@@ -1,0 +1,115 @@
+//! Command line: `ancf-shell run SCENE [--out FILE.csv] [--set path=value ...] [--quiet]`.
+
+use ancf_shell::{output::csv, run::run, Scene, Simulation};
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+const USAGE: &str = "usage:
+  ancf-shell run SCENE.json [--out FILE.csv] [--set path.to.field=value ...] [--quiet]
+      Runs the scene; writes a CSV (time,<outputs>) and prints a summary.";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("run") => cmd_run(&args[1..]),
+        Some("-h") | Some("--help") | Some("help") => {
+            println!("{USAGE}");
+            ExitCode::SUCCESS
+        }
+        _ => {
+            eprintln!("{USAGE}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn cmd_run(args: &[String]) -> ExitCode {
+    let mut scene_path: Option<PathBuf> = None;
+    let mut out: Option<PathBuf> = None;
+    let mut sets = Vec::new();
+    let mut quiet = false;
+    let mut i = 0;
+    while i < args.len() {
+        match args[i].as_str() {
+            "--out" | "-o" => {
+                i += 1;
+                match args.get(i) {
+                    Some(p) => out = Some(PathBuf::from(p)),
+                    None => return fail("--out needs a file name"),
+                }
+            }
+            "--set" => {
+                i += 1;
+                match args.get(i) {
+                    Some(s) => sets.push(s.clone()),
+                    None => return fail("--set needs path.to.field=value"),
+                }
+            }
+            "--quiet" | "-q" => quiet = true,
+            s if s.starts_with("--set=") => sets.push(s["--set=".len()..].to_string()),
+            s if s.starts_with('-') => return fail(&format!("unknown option {s}\n{USAGE}")),
+            s => {
+                if scene_path.is_some() {
+                    return fail(&format!("unexpected argument {s}\n{USAGE}"));
+                }
+                scene_path = Some(PathBuf::from(s));
+            }
+        }
+        i += 1;
+    }
+    let Some(scene_path) = scene_path else { return fail(USAGE) };
+    let scene = match Scene::load(&scene_path, &sets) {
+        Ok(s) => s,
+        Err(e) => return fail(&format!("{e}")),
+    };
+    let mut sim = match Simulation::new(&scene) {
+        Ok(s) => s,
+        Err(e) => return fail(&format!("{e}")),
+    };
+    let show = !quiet && std::io::stderr().is_terminal();
+    let result = run(&mut sim, |f| {
+        if show {
+            eprint!("\r{:5.1} %", 100.0 * f);
+            let _ = std::io::stderr().flush();
+        }
+    });
+    if show {
+        eprint!("\r        \r");
+    }
+    let res = match result {
+        Ok(r) => r,
+        Err(e) => return fail(&format!("{e}")),
+    };
+    if let Some(p) = &out {
+        if let Err(e) = std::fs::write(p, csv(&res.names, &res.rows)) {
+            return fail(&format!("cannot write {}: {e}", p.display()));
+        }
+    }
+    let st = &sim.stats;
+    println!("scene        {}", scene_path.display());
+    println!("model        {} nodes, {} elements, {} unknowns", sim.model.mesh.num_nodes(), sim.model.elements.len(), sim.model.free.len());
+    println!("steps        {} ({} cut-backs)", st.steps, st.cutbacks);
+    println!(
+        "newton       {} iterations ({:.2} per step), {} factorizations",
+        st.newton_iterations,
+        st.newton_iterations as f64 / st.steps.max(1) as f64,
+        st.factorizations
+    );
+    println!("wall time    {:.3} s", res.wall_seconds);
+    if let Some((t, v)) = res.rows.last() {
+        println!("final        t = {t}");
+        for (n, x) in res.names.iter().zip(v) {
+            println!("  {n:<14} {x:.9}");
+        }
+    }
+    if let Some(p) = &out {
+        println!("csv          {}", p.display());
+    }
+    ExitCode::SUCCESS
+}
+
+fn fail(msg: &str) -> ExitCode {
+    eprintln!("ancf-shell: {msg}");
+    ExitCode::FAILURE
+}

@@ -1,0 +1,364 @@
+//! Reference configuration data of one element, computed once at set-up: quadrature points with
+//! their volume weights, the parametric-to-fiber strain transformation folded into the
+//! constitutive matrix, the EAS interpolation, ANS sampling data, the consistent mass and the
+//! gravity weights.
+
+use super::shape::{coefficient_vectors, gauss, position_vector, values};
+use crate::math::*;
+use crate::section::Section;
+
+/// Quadrature orders: Gauss points per in-plane direction and per layer through the thickness.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quadrature {
+    pub in_plane: usize,
+    pub thickness: usize,
+}
+
+impl Default for Quadrature {
+    fn default() -> Self {
+        Quadrature { in_plane: 2, thickness: 2 }
+    }
+}
+
+/// Switches for the locking remedies (both on for the element as designed; off only to study
+/// locking).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Remedies {
+    pub ans: bool,
+    pub eas: bool,
+}
+
+impl Default for Remedies {
+    fn default() -> Self {
+        Remedies { ans: true, eas: true }
+    }
+}
+
+/// Data of one quadrature point.
+#[derive(Clone, Debug)]
+pub struct PointRef {
+    /// Parametric coordinates (xi, eta).
+    pub xi: f64,
+    pub eta: f64,
+    /// Coefficient vectors s_xi, s_eta, s_zeta (see `shape::coefficient_vectors`).
+    pub s: [[f64; 8]; 3],
+    /// Gauss weight times det J0 (m^3).
+    pub w: f64,
+    /// Constitutive matrix acting on parametric engineering strains: T^T C T (Pa).
+    pub c_par: [[f64; 6]; 6],
+    /// EAS coupling T^T C G (6x5).
+    pub cg_par: [[f64; 5]; 6],
+    /// EAS block G^T C G (5x5).
+    pub gcg: [[f64; 5]; 5],
+    /// Parametric strain measures of the reference configuration (subtracted).
+    pub ref_strain: [f64; 6],
+}
+
+/// Reference data of one element.
+#[derive(Clone, Debug)]
+pub struct ElementRef {
+    /// Total thickness c (m).
+    pub thickness: f64,
+    /// Quadrature points, layer after layer.
+    pub points: Vec<PointRef>,
+    /// Number of points per layer.
+    pub points_per_layer: usize,
+    /// Number of layers (each has its own 5 EAS parameters).
+    pub layers: usize,
+    /// Kelvin-Voigt coefficient (s).
+    pub damping: f64,
+    /// ANS shear sampling points: coefficient vectors at (0,-1), (0,1) for gamma_xz and
+    /// (-1,0), (1,0) for gamma_yz (mid-surface).
+    pub ans_s: [[[f64; 8]; 3]; 4],
+    pub remedies: Remedies,
+    /// Consistent mass in Kronecker form: M = mass8 (x) I3 (kg).
+    pub mass8: [[f64; 8]; 8],
+    /// Generalized weight: gravity force = weight8[j] * g on nodal vector j (kg).
+    pub weight8: [f64; 8],
+    /// Reference volume (m^3) and mass (kg).
+    pub volume: f64,
+    pub mass: f64,
+}
+
+/// Why an element's reference geometry is unusable.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GeometryError {
+    /// det J0 <= 0 somewhere (inverted, degenerate or zero-area element).
+    NonPositiveJacobian { xi: f64, eta: f64, zeta: f64, det: f64 },
+}
+
+impl std::fmt::Display for GeometryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GeometryError::NonPositiveJacobian { xi, eta, zeta, det } => write!(
+                f,
+                "det J0 = {det:.3e} <= 0 at (xi, eta, zeta) = ({xi:.3}, {eta:.3}, {zeta:.3}): the \
+                 element is inverted, degenerate or its nodes are not counter-clockwise about D"
+            ),
+        }
+    }
+}
+
+/// Index pairs (m, n) of the strain components [xx, yy, xy, zz, xz, yz].
+pub const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (0, 1), (2, 2), (0, 2), (1, 2)];
+
+/// Raw parametric strain measures of a nodal field (before subtracting the reference):
+/// compatible in-plane terms at the point, ANS terms from the sampling points and corners.
+pub(crate) struct Frames {
+    /// r_xi, r_eta, r_zeta at the 4 ANS shear sampling points.
+    pub rs: [[V3; 3]; 4],
+}
+
+impl Frames {
+    pub fn new(q: &[V3; 8], ans_s: &[[[f64; 8]; 3]; 4]) -> Self {
+        let mut rs = [[[0.0; 3]; 3]; 4];
+        for (p, sp) in ans_s.iter().enumerate() {
+            for m in 0..3 {
+                rs[p][m] = combine(&sp[m], q);
+            }
+        }
+        Frames { rs }
+    }
+}
+
+/// `sum_j s[j] q_j`.
+#[inline]
+pub fn combine(s: &[f64; 8], q: &[V3; 8]) -> V3 {
+    let mut r = [0.0; 3];
+    for j in 0..8 {
+        if s[j] != 0.0 {
+            r[0] += s[j] * q[j][0];
+            r[1] += s[j] * q[j][1];
+            r[2] += s[j] * q[j][2];
+        }
+    }
+    r
+}
+
+/// ANS interpolation weights at (xi, eta): for gamma_xz the two samples (0,-1), (0,1) linear in
+/// eta; for gamma_yz the samples (-1,0), (1,0) linear in xi.
+#[inline]
+pub fn ans_weights(xi: f64, eta: f64) -> [f64; 4] {
+    [0.5 * (1.0 - eta), 0.5 * (1.0 + eta), 0.5 * (1.0 - xi), 0.5 * (1.0 + xi)]
+}
+
+/// Raw (unshifted) parametric engineering strain measures at a point for field q:
+/// [r_xi.r_xi/2, r_eta.r_eta/2, r_xi.r_eta, zz, xz, yz] (ANS or compatible per `ans`).
+pub(crate) fn raw_strain(
+    q: &[V3; 8],
+    s: &[[f64; 8]; 3],
+    xi: f64,
+    eta: f64,
+    frames: &Frames,
+    c: f64,
+    ans: bool,
+) -> ([V3; 3], [f64; 6]) {
+    let r = [combine(&s[0], q), combine(&s[1], q), combine(&s[2], q)];
+    let mut e = [
+        0.5 * dot(&r[0], &r[0]),
+        0.5 * dot(&r[1], &r[1]),
+        dot(&r[0], &r[1]),
+        0.5 * dot(&r[2], &r[2]),
+        dot(&r[0], &r[2]),
+        dot(&r[1], &r[2]),
+    ];
+    if ans {
+        let sv = values(xi, eta);
+        let h2 = 0.125 * c * c;
+        e[3] = (0..4).map(|k| sv[k] * h2 * dot(&q[2 * k + 1], &q[2 * k + 1])).sum();
+        let w = ans_weights(xi, eta);
+        e[4] = w[0] * dot(&frames.rs[0][0], &frames.rs[0][2]) + w[1] * dot(&frames.rs[1][0], &frames.rs[1][2]);
+        e[5] = w[2] * dot(&frames.rs[2][1], &frames.rs[2][2]) + w[3] * dot(&frames.rs[3][1], &frames.rs[3][2]);
+    }
+    (r, e)
+}
+
+/// 6x6 transformation of parametric engineering strains to engineering strains in the
+/// orthonormal frame `qf` (columns), given the contravariant basis `gc` (rows of J0^-1).
+fn strain_transform(gc: &M3, qf: &[V3; 3]) -> [[f64; 6]; 6] {
+    let mut beta = [[0.0; 3]; 3];
+    for m in 0..3 {
+        for a in 0..3 {
+            beta[m][a] = dot(&gc[m], &qf[a]);
+        }
+    }
+    let mut t = [[0.0; 6]; 6];
+    for (a, &(p, q)) in PAIRS.iter().enumerate() {
+        let fa = if p == q { 1.0 } else { 2.0 };
+        for (cidx, &(m, n)) in PAIRS.iter().enumerate() {
+            t[a][cidx] = fa
+                * if m == n {
+                    beta[m][p] * beta[m][q]
+                } else {
+                    0.5 * (beta[m][p] * beta[n][q] + beta[n][p] * beta[m][q])
+                };
+        }
+    }
+    t
+}
+
+/// Reference Jacobian columns [X_xi, X_eta, X_zeta] at a point.
+fn jacobian(q0: &[V3; 8], xi: f64, eta: f64, zeta: f64, c: f64) -> (M3, [[f64; 8]; 3]) {
+    let s = coefficient_vectors(xi, eta, zeta, c);
+    ([combine(&s[0], q0), combine(&s[1], q0), combine(&s[2], q0)], s)
+}
+
+/// Fiber frame of a ply with angle `theta` at a point with Jacobian columns `j`.
+fn fiber_frame(j: &M3, theta: f64) -> [V3; 3] {
+    let a1 = normalize(&j[0]);
+    let a3 = normalize(&cross(&j[0], &j[1]));
+    let a2 = cross(&a3, &a1);
+    let (s, c) = theta.sin_cos();
+    [add(&scale(&a1, c), &scale(&a2, s)), add(&scale(&a1, -s), &scale(&a2, c)), a3]
+}
+
+impl ElementRef {
+    /// Builds the reference data from the nodal vectors `q0` (positions and gradients).
+    pub fn new(
+        q0: &[V3; 8],
+        section: &Section,
+        quad: Quadrature,
+        remedies: Remedies,
+    ) -> Result<Self, GeometryError> {
+        let c = section.thickness();
+        let zr = section.zeta_ranges();
+        let (gp, gw) = gauss(quad.in_plane.clamp(1, 5));
+        let (tp, tw) = gauss(quad.thickness.clamp(1, 5));
+        let samples = [[0.0, -1.0], [0.0, 1.0], [-1.0, 0.0], [1.0, 0.0]];
+        let mut ans_s = [[[0.0; 8]; 3]; 4];
+        for (p, xe) in samples.iter().enumerate() {
+            ans_s[p] = coefficient_vectors(xe[0], xe[1], 0.0, c);
+        }
+        let frames0 = Frames::new(q0, &ans_s);
+        let mut points = Vec::new();
+        for (li, layer) in section.layers.iter().enumerate() {
+            let (z0, z1) = zr[li];
+            let zmid = 0.5 * (z0 + z1);
+            let zhalf = 0.5 * (z1 - z0);
+            let cmat = layer.material.stiffness_matrix();
+            // Element-centre transformation for EAS (at the layer's mid-plane).
+            let (jc, _) = jacobian(q0, 0.0, 0.0, zmid, c);
+            let detc = det3_cols(&jc);
+            let gcc = inv3_cols(&jc).ok_or(GeometryError::NonPositiveJacobian {
+                xi: 0.0,
+                eta: 0.0,
+                zeta: zmid,
+                det: detc,
+            })?;
+            let t0 = strain_transform(&gcc, &fiber_frame(&jc, layer.angle));
+            for (iz, zl) in tp.iter().enumerate() {
+                let zeta = zmid + zhalf * zl;
+                for (ie, eta) in gp.iter().enumerate() {
+                    for (ix, xi) in gp.iter().enumerate() {
+                        let (j, s) = jacobian(q0, *xi, *eta, zeta, c);
+                        let det = det3_cols(&j);
+                        if !(det > 0.0) || !det.is_finite() {
+                            return Err(GeometryError::NonPositiveJacobian { xi: *xi, eta: *eta, zeta, det });
+                        }
+                        let gc = inv3_cols(&j).unwrap();
+                        let t = strain_transform(&gc, &fiber_frame(&j, layer.angle));
+                        // c_par = T^T C T
+                        let mut ct = [[0.0; 6]; 6];
+                        for a in 0..6 {
+                            for b in 0..6 {
+                                ct[a][b] = (0..6).map(|k| cmat[a][k] * t[k][b]).sum();
+                            }
+                        }
+                        let mut c_par = [[0.0; 6]; 6];
+                        for a in 0..6 {
+                            for b in 0..6 {
+                                c_par[a][b] = (0..6).map(|k| t[k][a] * ct[k][b]).sum();
+                            }
+                        }
+                        // EAS: G = detJc/detJ * T0 * M(xi, eta, zeta_layer)
+                        let mut mm = [[0.0; 5]; 6];
+                        mm[0][0] = *xi;
+                        mm[1][1] = *eta;
+                        mm[2][2] = *xi;
+                        mm[2][3] = *eta;
+                        mm[3][4] = *zl;
+                        let f = detc / det;
+                        let mut g = [[0.0; 5]; 6];
+                        for a in 0..6 {
+                            for b in 0..5 {
+                                g[a][b] = f * (0..6).map(|k| t0[a][k] * mm[k][b]).sum::<f64>();
+                            }
+                        }
+                        let mut cg = [[0.0; 5]; 6];
+                        for a in 0..6 {
+                            for b in 0..5 {
+                                cg[a][b] = (0..6).map(|k| cmat[a][k] * g[k][b]).sum();
+                            }
+                        }
+                        let mut cg_par = [[0.0; 5]; 6];
+                        for a in 0..6 {
+                            for b in 0..5 {
+                                cg_par[a][b] = (0..6).map(|k| t[k][a] * cg[k][b]).sum();
+                            }
+                        }
+                        let mut gcg = [[0.0; 5]; 5];
+                        for a in 0..5 {
+                            for b in 0..5 {
+                                gcg[a][b] = (0..6).map(|k| g[k][a] * cg[k][b]).sum();
+                            }
+                        }
+                        let (_, ref_strain) = raw_strain(q0, &s, *xi, *eta, &frames0, c, remedies.ans);
+                        points.push(PointRef {
+                            xi: *xi,
+                            eta: *eta,
+                            s,
+                            w: gw[ix] * gw[ie] * tw[iz] * zhalf * det,
+                            c_par,
+                            cg_par,
+                            gcg,
+                            ref_strain,
+                        });
+                        let _ = (li, t);
+                    }
+                }
+            }
+        }
+        // Consistent mass and gravity weights with a rule exact for the polynomial degree.
+        let (mp, mw) = gauss(3);
+        let mut mass8 = [[0.0; 8]; 8];
+        let mut weight8 = [0.0; 8];
+        let mut volume = 0.0;
+        let mut mass = 0.0;
+        for (li, layer) in section.layers.iter().enumerate() {
+            let (z0, z1) = zr[li];
+            let (zmid, zhalf) = (0.5 * (z0 + z1), 0.5 * (z1 - z0));
+            for (iz, zl) in mp.iter().enumerate() {
+                let zeta = zmid + zhalf * zl;
+                for (ie, eta) in mp.iter().enumerate() {
+                    for (ix, xi) in mp.iter().enumerate() {
+                        let (j, _) = jacobian(q0, *xi, *eta, zeta, c);
+                        let dv = mw[ix] * mw[ie] * mw[iz] * zhalf * det3_cols(&j);
+                        let n = position_vector(*xi, *eta, zeta, c);
+                        let rho = layer.material.rho;
+                        volume += dv;
+                        mass += rho * dv;
+                        for a in 0..8 {
+                            weight8[a] += rho * dv * n[a];
+                            for b in 0..8 {
+                                mass8[a][b] += rho * dv * n[a] * n[b];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(ElementRef {
+            thickness: c,
+            points_per_layer: gp.len() * gp.len() * tp.len(),
+            layers: section.layers.len(),
+            points,
+            damping: section.damping,
+            ans_s,
+            remedies,
+            mass8,
+            weight8,
+            volume,
+            mass,
+        })
+    }
+}

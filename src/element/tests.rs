@@ -1,0 +1,194 @@
+//! Element-level checks: rigid-body invariance, tangent vs central finite differences of the
+//! internal force (stiffness and damping parts), energy consistency, mass.
+
+use super::*;
+use crate::material::Material;
+use crate::math::*;
+use crate::section::{Layer, Section};
+
+fn two_layer_section(damping: f64) -> Section {
+    let m = Material { e: [2e8, 1e8, 1e8], nu: [0.3; 3], g: [3.84615e7; 3], rho: 500.0 };
+    Section {
+        layers: vec![
+            Layer { material: m.clone(), thickness: 0.005, angle: 20f64.to_radians() },
+            Layer { material: m, thickness: 0.004, angle: -35f64.to_radians() },
+        ],
+        damping,
+    }
+}
+
+/// A distorted, curved element: trapezoid-ish in-plane shape on a doubly curved surface with
+/// gradients set to the surface normal at each node.
+pub(crate) fn curved_element() -> [V3; 8] {
+    let xy = [[0.0, 0.0], [0.31, -0.02], [0.27, 0.22], [-0.03, 0.18]];
+    let surf = |x: f64, y: f64| 0.4 * x * x - 0.3 * y * y + 0.2 * x * y;
+    let mut q = [[0.0; 3]; 8];
+    for k in 0..4 {
+        let (x, y) = (xy[k][0], xy[k][1]);
+        q[2 * k] = [x, y, surf(x, y)];
+        let dzdx = 0.8 * x + 0.2 * y;
+        let dzdy = -0.6 * y + 0.2 * x;
+        q[2 * k + 1] = normalize(&[-dzdx, -dzdy, 1.0]);
+    }
+    q
+}
+
+fn deformed(q0: &[V3; 8]) -> [V3; 8] {
+    let mut q = *q0;
+    let rot = rotation_axis_angle(&[0.3, -0.5, 0.8], 0.7);
+    for j in 0..8 {
+        let p = [
+            0.011 * (j as f64 + 1.0).sin(),
+            0.007 * (2.0 * j as f64).cos(),
+            0.013 * (0.5 * j as f64).sin(),
+        ];
+        let v = add(&q0[j], &p);
+        q[j] = if j % 2 == 0 { add(&matvec(&rot, &v), &[0.1, -0.2, 0.3]) } else { matvec(&rot, &v) };
+    }
+    q
+}
+
+fn velocity() -> [V3; 8] {
+    let mut v = [[0.0; 3]; 8];
+    for j in 0..8 {
+        v[j] = [0.3 * (j as f64).cos(), -0.2 * (1.3 * j as f64).sin(), 0.25 * (0.7 * j as f64 + 0.4).cos()];
+    }
+    v
+}
+
+fn eval(er: &ElementRef, q: &[V3; 8], qd: &[V3; 8], ck: f64, cd: f64) -> ElementOutput {
+    let mut ws = Workspace::new(er.points.len());
+    let mut alpha = vec![[0.0; 5]; er.layers];
+    let mut out = ElementOutput::default();
+    evaluate(er, q, qd, ck, cd, true, &mut ws, &mut alpha, &mut out).unwrap();
+    out
+}
+
+fn perturb(q: &[V3; 8], col: usize, h: f64) -> [V3; 8] {
+    let mut p = *q;
+    p[col / 3][col % 3] += h;
+    p
+}
+
+fn fd_check(remedies: Remedies, damping: f64) -> (f64, f64) {
+    let q0 = curved_element();
+    let er = ElementRef::new(&q0, &two_layer_section(damping), Quadrature::default(), remedies).unwrap();
+    let q = deformed(&q0);
+    let qd = velocity();
+    let base = eval(&er, &q, &qd, 1.0, 0.0);
+    let based = eval(&er, &q, &qd, 0.0, 1.0);
+    let h = 1e-6;
+    let (mut num, mut den, mut numd, mut dend) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for col in 0..24 {
+        let fp = eval(&er, &perturb(&q, col, h), &qd, 1.0, 0.0).f;
+        let fm = eval(&er, &perturb(&q, col, -h), &qd, 1.0, 0.0).f;
+        let fpd = eval(&er, &q, &perturb(&qd, col, h), 1.0, 0.0).f;
+        let fmd = eval(&er, &q, &perturb(&qd, col, -h), 1.0, 0.0).f;
+        for row in 0..24 {
+            let fd = (fp[row] - fm[row]) / (2.0 * h);
+            num = num.max((fd - base.h[row][col]).abs());
+            den = den.max(base.h[row][col].abs());
+            let fdd = (fpd[row] - fmd[row]) / (2.0 * h);
+            numd = numd.max((fdd - based.h[row][col]).abs());
+            dend = dend.max(based.h[row][col].abs());
+        }
+    }
+    (num / den, if dend > 0.0 { numd / dend } else { 0.0 })
+}
+
+#[test]
+fn tangent_matches_finite_differences_ans_eas_damped() {
+    let (ek, ed) = fd_check(Remedies::default(), 0.05);
+    eprintln!("relative max error: stiffness {ek:.3e}, damping {ed:.3e}");
+    assert!(ek < 1e-6, "stiffness tangent error {ek}");
+    assert!(ed < 1e-6, "damping tangent error {ed}");
+}
+
+#[test]
+fn tangent_matches_finite_differences_plain() {
+    let (ek, _) = fd_check(Remedies { ans: false, eas: false }, 0.0);
+    assert!(ek < 1e-6, "{ek}");
+    let (ek, _) = fd_check(Remedies { ans: true, eas: false }, 0.0);
+    assert!(ek < 1e-6, "{ek}");
+    let (ek, _) = fd_check(Remedies { ans: false, eas: true }, 0.0);
+    assert!(ek < 1e-6, "{ek}");
+}
+
+#[test]
+fn force_is_gradient_of_energy() {
+    let q0 = curved_element();
+    let er = ElementRef::new(&q0, &two_layer_section(0.0), Quadrature::default(), Remedies::default()).unwrap();
+    let q = deformed(&q0);
+    let z = [[0.0; 3]; 8];
+    let base = eval(&er, &q, &z, 1.0, 0.0);
+    let h = 1e-7;
+    let mut err = 0.0f64;
+    let fmax = base.f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for col in 0..24 {
+        let ep = eval(&er, &perturb(&q, col, h), &z, 1.0, 0.0).energy;
+        let em = eval(&er, &perturb(&q, col, -h), &z, 1.0, 0.0).energy;
+        err = err.max(((ep - em) / (2.0 * h) - base.f[col]).abs());
+    }
+    assert!(err / fmax < 1e-6, "{}", err / fmax);
+}
+
+#[test]
+fn rigid_motion_gives_zero_force() {
+    let q0 = curved_element();
+    let er = ElementRef::new(&q0, &two_layer_section(0.1), Quadrature::default(), Remedies::default()).unwrap();
+    let rot = rotation_axis_angle(&[-0.2, 0.9, 0.4], 2.1);
+    let mut q = q0;
+    for j in 0..8 {
+        q[j] = matvec(&rot, &q0[j]);
+        if j % 2 == 0 {
+            q[j] = add(&q[j], &[1.0, -2.0, 0.5]);
+        }
+    }
+    // rigid velocity: v = omega x (r - 0) + v0 for positions, omega x D for gradients
+    let om = [0.4, -0.3, 1.1];
+    let mut qd = [[0.0; 3]; 8];
+    for j in 0..8 {
+        let arm = if j % 2 == 0 { sub(&q[j], &[1.0, -2.0, 0.5]) } else { q[j] };
+        qd[j] = cross(&om, &arm);
+        if j % 2 == 0 {
+            qd[j] = add(&qd[j], &[0.2, 0.1, -0.3]);
+        }
+    }
+    let out = eval(&er, &q, &qd, 1.0, 0.0);
+    let fmax = out.f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    // force scale: E * volume / length ~ 2e8 * 8e-4 / 0.3
+    assert!(fmax < 1e-6, "rigid-body force {fmax}");
+    assert!(out.energy.abs() < 1e-12);
+}
+
+#[test]
+fn plate_mass_is_five_kg() {
+    let mut q0 = [[0.0; 3]; 8];
+    let xy = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    for k in 0..4 {
+        q0[2 * k] = [xy[k][0], xy[k][1], 0.0];
+        q0[2 * k + 1] = [0.0, 0.0, 1.0];
+    }
+    let s = Section {
+        layers: vec![Layer { material: Material::isotropic(2.1e8, 0.3, 500.0), thickness: 0.01, angle: 0.0 }],
+        damping: 0.0,
+    };
+    let er = ElementRef::new(&q0, &s, Quadrature::default(), Remedies::default()).unwrap();
+    assert!((er.mass - 5.0).abs() < 1e-12);
+    // translational mass: sum over position blocks of the Kronecker mass
+    let mut mt = 0.0;
+    for a in 0..4 {
+        for b in 0..4 {
+            mt += er.mass8[2 * a][2 * b];
+        }
+    }
+    assert!((mt - 5.0).abs() < 1e-12, "{mt}");
+}
+
+#[test]
+fn inverted_element_is_refused() {
+    let mut q0 = curved_element();
+    q0.swap(2, 6); // swap r_B and r_D: clockwise
+    let e = ElementRef::new(&q0, &two_layer_section(0.0), Quadrature::default(), Remedies::default());
+    assert!(matches!(e, Err(GeometryError::NonPositiveJacobian { .. })));
+}

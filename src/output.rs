@@ -1,0 +1,70 @@
+//! Named outputs of a simulation (node positions, displacements, velocities, gradients,
+//! reactions of constraints, energies) and CSV writing.
+
+use crate::math::*;
+use crate::scene::Quantity;
+use crate::simulation::Simulation;
+
+impl Simulation {
+    /// Current value of output `i` (SI units: m, m/s, N, N m, J).
+    pub fn output(&self, i: usize) -> f64 {
+        let o = &self.model.outputs[i];
+        let s = &self.state;
+        let c = o.component;
+        match o.quantity {
+            Quantity::Position => s.x[6 * o.target + c],
+            Quantity::Displacement => s.x[6 * o.target + c] - self.model.mesh.positions[o.target][c],
+            Quantity::Velocity => s.v[6 * o.target + c],
+            Quantity::Gradient => s.x[6 * o.target + 3 + c],
+            Quantity::ReactionForce => {
+                let k = &self.model.constraints[o.target];
+                k.nodes.iter().map(|&n| s.reactions[6 * n + c]).sum()
+            }
+            Quantity::ReactionMoment => {
+                let k = &self.model.constraints[o.target];
+                let mut center = k.center;
+                if let Some((p, _)) = self.model.motion_at(o.target, s.t, &s.inputs_prev) {
+                    center = add(&center, &p);
+                }
+                let mut mom = [0.0; 3];
+                for &n in &k.nodes {
+                    let x = [s.x[6 * n], s.x[6 * n + 1], s.x[6 * n + 2]];
+                    let d = [s.x[6 * n + 3], s.x[6 * n + 4], s.x[6 * n + 5]];
+                    let rf = [s.reactions[6 * n], s.reactions[6 * n + 1], s.reactions[6 * n + 2]];
+                    let rd = [s.reactions[6 * n + 3], s.reactions[6 * n + 4], s.reactions[6 * n + 5]];
+                    mom = add(&mom, &add(&cross(&sub(&x, &center), &rf), &cross(&d, &rd)));
+                }
+                mom[c]
+            }
+            Quantity::KineticEnergy => {
+                let mut mv = vec![0.0; s.v.len()];
+                self.asm.mass_times(&self.model, &s.v, &mut mv);
+                0.5 * mv.iter().zip(&s.v).map(|(a, b)| a * b).sum::<f64>()
+            }
+            Quantity::StrainEnergy => s.strain_energy,
+        }
+    }
+
+    /// All outputs in the scene's order.
+    pub fn outputs(&self) -> Vec<f64> {
+        (0..self.model.outputs.len()).map(|i| self.output(i)).collect()
+    }
+}
+
+/// Writes `time,<names>` and rows to CSV text (17 significant digits: rows round-trip).
+pub fn csv(names: &[String], rows: &[(f64, Vec<f64>)]) -> String {
+    let mut s = String::from("time");
+    for n in names {
+        s.push(',');
+        s.push_str(n);
+    }
+    s.push('\n');
+    for (t, v) in rows {
+        s.push_str(&format!("{t:e}"));
+        for x in v {
+            s.push_str(&format!(",{x:e}"));
+        }
+        s.push('\n');
+    }
+    s
+}

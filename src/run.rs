@@ -1,0 +1,39 @@
+//! Running a whole scene (what the CLI's `run` does): dynamic time stepping with rows per
+//! output interval, or the static solve with a row per load increment.
+
+use crate::simulation::{Simulation, SolveError};
+
+/// The result of running a scene.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub names: Vec<String>,
+    /// (time or load factor, outputs)
+    pub rows: Vec<(f64, Vec<f64>)>,
+    pub wall_seconds: f64,
+}
+
+/// Runs the scene's analysis to the end. `progress` is called with the fraction done.
+pub fn run(sim: &mut Simulation, mut progress: impl FnMut(f64)) -> Result<RunResult, SolveError> {
+    let start = std::time::Instant::now();
+    let names = sim.output_names();
+    let mut rows = Vec::new();
+    if let Some(d) = sim.dynamic_spec().cloned() {
+        sim.initialize()?;
+        let interval = d.output_interval.unwrap_or(d.dt);
+        let n = (d.t_end / interval - 1e-9).ceil().max(1.0) as usize;
+        for k in 1..=n {
+            let target = (k as f64 * interval).min(d.t_end);
+            let dt = target - sim.time();
+            sim.advance(dt)?;
+            // snap to the exact row time so rows are not polluted by round-off
+            sim.state.t = target;
+            rows.push((target, sim.outputs()));
+            if k % 50 == 0 {
+                progress(k as f64 / n as f64);
+            }
+        }
+    } else {
+        sim.solve_static(|s, st| rows.push((st.load_factor, s.outputs())))?;
+    }
+    Ok(RunResult { names, rows, wall_seconds: start.elapsed().as_secs_f64() })
+}

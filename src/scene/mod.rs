@@ -1,0 +1,535 @@
+//! The scene: a JSON document (serde) describing what to model. Field-by-field reference with
+//! units in `docs/scene.md`. Unknown fields are refused; values are checked by `validate` with
+//! messages that name the field and the value.
+
+mod overrides;
+mod validate;
+
+pub use overrides::apply_override;
+pub use validate::SceneError;
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+fn zero3() -> [f64; 3] {
+    [0.0; 3]
+}
+fn ex() -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}
+fn ey() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn yes() -> bool {
+    true
+}
+fn two() -> usize {
+    2
+}
+
+/// The whole scene.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Model name (the FMU's modelIdentifier derives from it).
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: Option<String>,
+    pub mesh: MeshSpec,
+    /// Named materials.
+    pub materials: BTreeMap<String, MaterialSpec>,
+    /// The laminate, from the zeta = -1 face up.
+    pub layers: Vec<LayerSpec>,
+    /// Kelvin-Voigt structural damping coefficient alpha_d (s).
+    #[serde(default)]
+    pub structural_damping: f64,
+    /// Gravity acceleration (m/s^2).
+    #[serde(default = "zero3")]
+    pub gravity: [f64; 3],
+    #[serde(default)]
+    pub element: ElementSpec,
+    /// Named node sets.
+    #[serde(default)]
+    pub node_sets: BTreeMap<String, NodeSetSpec>,
+    #[serde(default)]
+    pub constraints: Vec<ConstraintSpec>,
+    #[serde(default)]
+    pub loads: Vec<LoadSpec>,
+    #[serde(default)]
+    pub point_masses: Vec<PointMassSpec>,
+    #[serde(default)]
+    pub springs: Vec<SpringSpec>,
+    #[serde(default)]
+    pub outputs: Vec<OutputSpec>,
+    pub analysis: AnalysisSpec,
+    /// What an FMU built from this scene exposes (parameters, inputs).
+    #[serde(default)]
+    pub fmi: FmiSpec,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum MeshSpec {
+    Plate(PlateSpec),
+    CylinderPanel(CylinderPanelSpec),
+    Explicit(ExplicitMeshSpec),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlateSpec {
+    #[serde(default = "zero3")]
+    pub origin: [f64; 3],
+    #[serde(default = "ex")]
+    pub x_axis: [f64; 3],
+    #[serde(default = "ey")]
+    pub y_axis: [f64; 3],
+    pub length_x: f64,
+    pub length_y: f64,
+    pub nx: usize,
+    pub ny: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderPanelSpec {
+    pub radius: f64,
+    pub angle_deg: f64,
+    pub length: f64,
+    pub nx: usize,
+    pub ny: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExplicitMeshSpec {
+    pub nodes: Vec<NodeSpec>,
+    pub elements: Vec<[usize; 4]>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeSpec {
+    pub position: [f64; 3],
+    pub gradient: [f64; 3],
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum MaterialSpec {
+    Isotropic {
+        #[serde(rename = "E")]
+        e: f64,
+        nu: f64,
+        rho: f64,
+    },
+    Orthotropic {
+        #[serde(rename = "E")]
+        e: [f64; 3],
+        nu: [f64; 3],
+        #[serde(rename = "G")]
+        g: [f64; 3],
+        rho: f64,
+    },
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerSpec {
+    pub material: String,
+    /// m
+    pub thickness: f64,
+    /// degrees, about the normal from the element's xi axis
+    #[serde(default)]
+    pub angle_deg: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElementSpec {
+    #[serde(default = "two")]
+    pub in_plane_points: usize,
+    #[serde(default = "two")]
+    pub thickness_points: usize,
+    #[serde(default = "yes")]
+    pub ans: bool,
+    #[serde(default = "yes")]
+    pub eas: bool,
+}
+
+impl Default for ElementSpec {
+    fn default() -> Self {
+        ElementSpec { in_plane_points: 2, thickness_points: 2, ans: true, eas: true }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum NodeSetSpec {
+    /// Explicit node indices.
+    Indices(Vec<usize>),
+    /// All nodes inside an axis-aligned box (bounds inclusive, m).
+    Box { min: [f64; 3], max: [f64; 3] },
+    /// The single node nearest to a point (m).
+    Nearest([f64; 3]),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, Copy)]
+#[serde(rename_all = "snake_case")]
+pub enum DofSelection {
+    All,
+    Position,
+    Gradient,
+}
+
+fn dof_all() -> DofSelection {
+    DofSelection::All
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum ConstraintSpec {
+    /// Fixes coordinates of a node set at their reference values.
+    Fix {
+        #[serde(default)]
+        name: Option<String>,
+        set: String,
+        #[serde(default = "dof_all")]
+        dofs: DofSelection,
+    },
+    /// Rigid motion of a node set: x = c + p(t) + R(t) (X - c), D = R(t) D0.
+    PrescribedMotion {
+        #[serde(default)]
+        name: Option<String>,
+        set: String,
+        #[serde(default = "dof_all")]
+        dofs: DofSelection,
+        /// Rotation centre c (m); default: centroid of the set.
+        #[serde(default)]
+        center: Option<[f64; 3]>,
+        /// Translation p(t) components (m), each a profile; default zero.
+        #[serde(default)]
+        translation: Option<[Profile; 3]>,
+        /// Fixed rotation axis (any length).
+        #[serde(default = "ex")]
+        rotation_axis: [f64; 3],
+        /// Rotation angle (rad) as a profile; default zero.
+        #[serde(default)]
+        angle: Option<Profile>,
+        /// FMU input names added to the translation components (m): [x, y, z], any may be null.
+        /// Inputs are interpolated linearly across each communication step.
+        #[serde(default)]
+        translation_inputs: Option<[Option<String>; 3]>,
+        /// FMU input name added to the rotation angle (rad).
+        #[serde(default)]
+        angle_input: Option<String>,
+    },
+}
+
+/// A scalar function of time: `constant` (value), `step` (0 before t0, value after), `ramp`
+/// (0 before t0, linear to value at t1), `table` (piecewise linear in [t, v] rows, held constant
+/// outside), `sine` (amplitude sin(2 pi f t + phase)).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Profile {
+    Constant(f64),
+    Step {
+        t0: f64,
+        #[serde(default = "one")]
+        value: f64,
+    },
+    Ramp {
+        t0: f64,
+        t1: f64,
+        #[serde(default = "one")]
+        value: f64,
+    },
+    Table(Vec<[f64; 2]>),
+    Sine {
+        amplitude: f64,
+        frequency: f64,
+        #[serde(default)]
+        phase: f64,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for Profile {
+    fn default() -> Self {
+        Profile::Constant(1.0)
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum LoadSpec {
+    /// A force (N) on every node of the set, times the profile.
+    NodalForce {
+        set: String,
+        force: [f64; 3],
+        #[serde(default)]
+        profile: Profile,
+        /// FMU input names added to the force components (N): [fx, fy, fz], any may be null.
+        #[serde(default)]
+        inputs: Option<[Option<String>; 3]>,
+    },
+    /// A couple (N m) on every node of the set, acting on the gradient coordinates.
+    NodalMoment {
+        set: String,
+        moment: [f64; 3],
+        #[serde(default)]
+        profile: Profile,
+        #[serde(default)]
+        inputs: Option<[Option<String>; 3]>,
+    },
+    /// A uniform line load (N/m, fixed direction) on the element edges whose two nodes are both
+    /// in the set, as consistent nodal forces.
+    EdgeLoad {
+        set: String,
+        force_per_length: [f64; 3],
+        #[serde(default)]
+        profile: Profile,
+    },
+    /// Surface pressure (Pa) along the current normal (follower load) on all elements, or on
+    /// the listed ones; positive along +D.
+    Pressure {
+        pressure: f64,
+        #[serde(default)]
+        elements: Option<Vec<usize>>,
+        #[serde(default)]
+        profile: Profile,
+    },
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointMassSpec {
+    pub set: String,
+    /// kg on each node of the set
+    pub mass: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpringSpec {
+    pub set: String,
+    /// N/m per axis
+    pub stiffness: [f64; 3],
+    /// N s/m per axis
+    #[serde(default = "zero3")]
+    pub damping: [f64; 3],
+    /// Ground point (m); default: the node's reference position.
+    #[serde(default)]
+    pub anchor: Option<[f64; 3]>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, Copy)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    Position,
+    Displacement,
+    Velocity,
+    Gradient,
+    ReactionForce,
+    ReactionMoment,
+    KineticEnergy,
+    StrainEnergy,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    pub name: String,
+    pub quantity: Quantity,
+    /// Node set (node quantities: its first node... must hold exactly one node).
+    #[serde(default)]
+    pub set: Option<String>,
+    /// Constraint name (reaction quantities).
+    #[serde(default)]
+    pub constraint: Option<String>,
+    /// x, y or z (vector quantities).
+    #[serde(default)]
+    pub component: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum AnalysisSpec {
+    Dynamic(DynamicSpec),
+    Static(StaticSpec),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicSpec {
+    /// End time (s).
+    pub t_end: f64,
+    /// Internal step size (s).
+    pub dt: f64,
+    /// Time between CSV rows (s); default every step.
+    #[serde(default)]
+    pub output_interval: Option<f64>,
+    #[serde(default)]
+    pub integrator: IntegratorSpec,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, Copy)]
+#[serde(rename_all = "snake_case")]
+pub enum JacobianUpdate {
+    /// Full Newton: the matrix is rebuilt and refactored every iteration.
+    EveryIteration,
+    /// Modified Newton: once per step (Chrono's HHT).
+    OncePerStep,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, Copy)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialAcceleration {
+    /// a0 = 0 (what Chrono does).
+    Zero,
+    /// a0 from M a0 = f_ext(0) - f_int(x0, v0).
+    Consistent,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, Copy)]
+#[serde(rename_all = "snake_case")]
+pub enum TangentKind {
+    /// The exact derivative (unsymmetric with damping or follower loads: LU).
+    Exact,
+    /// Its symmetric part (Cholesky); exact when the problem is symmetric.
+    Symmetric,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSpec {
+    /// HHT alpha in [-1/3, 0].
+    #[serde(default = "def_alpha")]
+    pub alpha: f64,
+    #[serde(default = "def_reltol")]
+    pub reltol: f64,
+    /// Absolute tolerance: on the residual norm (N) and on acceleration corrections (m/s^2).
+    #[serde(default = "def_abstol")]
+    pub abstol: f64,
+    #[serde(default = "def_maxit")]
+    pub max_iterations: usize,
+    #[serde(default = "def_jac")]
+    pub jacobian: JacobianUpdate,
+    #[serde(default = "def_a0")]
+    pub initial_acceleration: InitialAcceleration,
+    #[serde(default = "def_tangent")]
+    pub tangent: TangentKind,
+    /// Smallest step the cut-back may reach (s).
+    #[serde(default = "def_min_step")]
+    pub min_step: f64,
+}
+
+fn def_alpha() -> f64 {
+    -0.05
+}
+fn def_reltol() -> f64 {
+    1e-4
+}
+fn def_abstol() -> f64 {
+    1e-6
+}
+fn def_maxit() -> usize {
+    20
+}
+fn def_jac() -> JacobianUpdate {
+    JacobianUpdate::EveryIteration
+}
+fn def_a0() -> InitialAcceleration {
+    InitialAcceleration::Consistent
+}
+fn def_tangent() -> TangentKind {
+    TangentKind::Exact
+}
+fn def_min_step() -> f64 {
+    1e-9
+}
+
+impl Default for IntegratorSpec {
+    fn default() -> Self {
+        IntegratorSpec {
+            alpha: def_alpha(),
+            reltol: def_reltol(),
+            abstol: def_abstol(),
+            max_iterations: def_maxit(),
+            jacobian: def_jac(),
+            initial_acceleration: def_a0(),
+            tangent: def_tangent(),
+            min_step: def_min_step(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StaticSpec {
+    /// Number of equal load increments (cut back automatically on failure).
+    #[serde(default = "def_load_steps")]
+    pub load_steps: usize,
+    #[serde(default = "def_static_maxit")]
+    pub max_iterations: usize,
+    /// Relative residual tolerance: |R| <= tol (|lambda F_ext| + |reactions|).
+    #[serde(default = "def_static_tol")]
+    pub tolerance: f64,
+    /// Smallest load increment the cut-back may reach.
+    #[serde(default = "def_min_inc")]
+    pub min_increment: f64,
+}
+
+fn def_load_steps() -> usize {
+    10
+}
+fn def_static_maxit() -> usize {
+    30
+}
+fn def_static_tol() -> f64 {
+    1e-10
+}
+fn def_min_inc() -> f64 {
+    1e-6
+}
+
+/// FMU exposure of a scene: which parameters and inputs the FMU has.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FmiSpec {
+    /// Exposed parameter names (see docs/scene.md for the list).
+    #[serde(default)]
+    pub parameters: Vec<String>,
+}
+
+impl Scene {
+    /// Parses a scene from JSON text and validates it.
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| SceneError::new("", format!("invalid JSON: {e}")))?;
+        Scene::from_value(value)
+    }
+
+    /// Builds a scene from a JSON value (after overrides) and validates it.
+    pub fn from_value(value: serde_json::Value) -> Result<Scene, SceneError> {
+        let scene: Scene = serde_json::from_value(value).map_err(|e| SceneError::new("", format!("{e}")))?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Reads, overrides (`path=value` strings) and validates a scene file.
+    pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SceneError::new("", format!("cannot read scene {}: {e}", path.display())))?;
+        let mut value: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| SceneError::new("", format!("invalid JSON in {}: {e}", path.display())))?;
+        for o in overrides {
+            apply_override(&mut value, o)?;
+        }
+        Scene::from_value(value)
+    }
+}

@@ -1,0 +1,263 @@
+//! The public solver API: a `Simulation` owns a model, its assembly and linear-solver
+//! workspaces and the state; it advances in time (HHT) or solves statically and reports the
+//! scene's named outputs. The CLI and the FMI layer are thin users of this type.
+
+use crate::assembly::{Assembly, AssemblyError};
+use crate::linsolve::{LinearError, LinearSolver};
+use crate::model::{Analysis, Dof, Model, ModelError};
+use crate::scene::{DynamicSpec, InitialAcceleration, IntegratorSpec, Quantity, Scene, StaticSpec};
+
+/// Everything that defines where a simulation is: enough to roll back a failed step or to
+/// save and restore the FMU state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    /// Time (s); in a static solve, the load factor.
+    pub t: f64,
+    /// Coordinates (positions m, gradients 1), velocities, accelerations: all `6 n` of them.
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    pub a: Vec<f64>,
+    /// EAS parameters, element-major, 5 per layer.
+    pub eas: Vec<[f64; 5]>,
+    /// f_int - f_ext at the current state (HHT's alpha term), all coordinates.
+    pub prev_force: Vec<f64>,
+    /// Reactions (M a + f_int - f_ext) at the current state, all coordinates (zero on free ones).
+    pub reactions: Vec<f64>,
+    /// Elastic strain energy at the current state (J).
+    pub strain_energy: f64,
+    /// Values of the model's inputs (FMU inputs), in `Model::inputs` order: the values the
+    /// next `advance` moves to.
+    pub inputs: Vec<f64>,
+    /// Input values in effect at the current time `t`. Forces and moments take the new values
+    /// for the whole next `advance` (zero-order hold); prescribed-motion inputs move linearly
+    /// from these to `inputs` across it.
+    pub inputs_prev: Vec<f64>,
+    /// The internal step the controller will try next (s).
+    pub h_next: f64,
+}
+
+/// Counters of the work done.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub steps: usize,
+    pub newton_iterations: usize,
+    pub factorizations: usize,
+    pub cutbacks: usize,
+    pub element_evaluations: usize,
+    /// Newton residual norms of the last solve (for logs and convergence checks).
+    pub last_residuals: Vec<f64>,
+}
+
+/// Why a solve failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolveError {
+    /// Newton did not converge and the step cannot be cut further.
+    NoConvergence { t: f64, h: f64, reason: String },
+    /// A static load increment could not be completed.
+    StaticFailed { load_factor: f64, reason: String },
+    /// The scene's analysis does not fit the call (e.g. `step` on a static scene).
+    WrongAnalysis(&'static str),
+}
+
+impl std::fmt::Display for SolveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolveError::NoConvergence { t, h, reason } => {
+                write!(f, "step from t = {t} s failed at the minimum step {h:.3e} s: {reason}")
+            }
+            SolveError::StaticFailed { load_factor, reason } => {
+                write!(f, "static solve stopped at load factor {load_factor:.6}: {reason}")
+            }
+            SolveError::WrongAnalysis(s) => write!(f, "{s}"),
+        }
+    }
+}
+impl std::error::Error for SolveError {}
+
+/// A failure inside one Newton attempt (the caller cuts back and retries).
+#[derive(Clone, Debug)]
+pub(crate) enum AttemptError {
+    Assembly(AssemblyError),
+    Linear(LinearError),
+    Diverged(String),
+}
+
+impl std::fmt::Display for AttemptError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AttemptError::Assembly(e) => write!(f, "{e}"),
+            AttemptError::Linear(e) => write!(f, "{e}"),
+            AttemptError::Diverged(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+/// A running simulation.
+pub struct Simulation {
+    pub model: Model,
+    pub(crate) asm: Assembly,
+    pub(crate) lin: LinearSolver,
+    pub state: State,
+    pub stats: Stats,
+    pub(crate) integrator: IntegratorSpec,
+    pub(crate) dynamic: Option<DynamicSpec>,
+    pub(crate) statics: Option<StaticSpec>,
+    /// Whether the outputs need a force evaluation at the end of each step.
+    pub(crate) needs_final_eval: bool,
+    /// Start time and length of the current `advance` (for input interpolation).
+    pub(crate) hold: (f64, f64),
+    // scratch (all-coordinate vectors unless noted)
+    pub(crate) fi: Vec<f64>,
+    pub(crate) fe: Vec<f64>,
+    pub(crate) ma: Vec<f64>,
+    pub(crate) x1: Vec<f64>,
+    pub(crate) v1: Vec<f64>,
+    pub(crate) a1: Vec<f64>,
+    /// reduced (free) right-hand side
+    pub(crate) rhs: Vec<f64>,
+}
+
+impl Simulation {
+    /// Builds a simulation from a validated scene: the model, the sparsity pattern, and the
+    /// initial state (with a consistent initial acceleration when the integrator asks for it).
+    pub fn new(scene: &Scene) -> Result<Simulation, ModelError> {
+        let model = Model::new(scene)?;
+        Ok(Simulation::from_model(model))
+    }
+
+    pub fn from_model(model: Model) -> Simulation {
+        let asm = Assembly::new(&model);
+        let lin = LinearSolver::new(asm.n, &asm.col_ptr, &asm.row_idx);
+        let ndof = model.ndof();
+        let nel = model.elements.len();
+        let nl = model.section.layers.len();
+        let x = model.reference_state();
+        let (integrator, dynamic, statics) = match &model.analysis {
+            Analysis::Dynamic(d) => (d.integrator.clone(), Some(d.clone()), None),
+            Analysis::Static(s) => (IntegratorSpec::default(), None, Some(s.clone())),
+        };
+        let needs_final_eval = integrator.alpha != 0.0
+            || model.outputs.iter().any(|o| {
+                matches!(o.quantity, Quantity::ReactionForce | Quantity::ReactionMoment | Quantity::StrainEnergy)
+            });
+        let h0 = dynamic.as_ref().map(|d| d.dt).unwrap_or(1.0);
+        let state = State {
+            t: 0.0,
+            x: x.clone(),
+            v: vec![0.0; ndof],
+            a: vec![0.0; ndof],
+            eas: vec![[0.0; 5]; nel * nl],
+            prev_force: vec![0.0; ndof],
+            reactions: vec![0.0; ndof],
+            strain_energy: 0.0,
+            inputs: vec![0.0; model.inputs.len()],
+            inputs_prev: vec![0.0; model.inputs.len()],
+            h_next: h0,
+        };
+        let n = asm.n;
+        let mut sim = Simulation {
+            model,
+            asm,
+            lin,
+            state,
+            stats: Stats::default(),
+            integrator,
+            dynamic,
+            statics,
+            needs_final_eval,
+            hold: (0.0, 0.0),
+            fi: vec![0.0; ndof],
+            fe: vec![0.0; ndof],
+            ma: vec![0.0; ndof],
+            x1: x.clone(),
+            v1: vec![0.0; ndof],
+            a1: vec![0.0; ndof],
+            rhs: vec![0.0; n],
+        };
+        // Initial motion of prescribed sets.
+        for k in 0..sim.model.constraints.len() {
+            sim.model.apply_motion(k, 0.0, &sim.state.inputs, &mut sim.state.x);
+        }
+        sim
+    }
+
+    /// Prepares the initial state: consistent initial acceleration (if asked for) and the
+    /// force terms HHT needs. Called automatically by the first step; call it again after
+    /// changing inputs or parameters at time 0.
+    pub fn initialize(&mut self) -> Result<(), SolveError> {
+        let t = self.state.t;
+        let fail = |e: String| SolveError::NoConvergence { t, h: 0.0, reason: format!("initial state: {e}") };
+        let mut eas = std::mem::take(&mut self.state.eas);
+        let r = self.asm.internal(&self.model, &self.state.x, &self.state.v, 0.0, 0.0, false, &mut eas, &mut self.fi);
+        self.state.eas = eas;
+        self.state.strain_energy = r.map_err(|e| fail(format!("{e}")))?;
+        self.stats.element_evaluations += 1;
+        self.asm
+            .external(&self.model, t, &self.state.x, &self.state.inputs, 1.0, 0.0, false, &mut self.fe)
+            .map_err(|e| fail(format!("{e}")))?;
+        if self.integrator.initial_acceleration == InitialAcceleration::Consistent && self.dynamic.is_some() {
+            // M_ff a0 = (f_ext - f_int)_f (prescribed accelerations taken as zero at t0)
+            for (i, &g) in self.model.free.iter().enumerate() {
+                self.rhs[i] = self.fe[g] - self.fi[g];
+            }
+            self.lin.factorize(&self.asm.mass_vals, true).map_err(|e| fail(format!("{e}")))?;
+            self.stats.factorizations += 1;
+            if !self.lin.solve(&mut self.rhs) {
+                return Err(fail("mass matrix singular".into()));
+            }
+            for (i, &g) in self.model.free.iter().enumerate() {
+                self.state.a[g] = self.rhs[i];
+            }
+        }
+        self.asm.mass_times(&self.model, &self.state.a, &mut self.ma);
+        for g in 0..self.model.ndof() {
+            self.state.prev_force[g] = self.fi[g] - self.fe[g];
+            self.state.reactions[g] =
+                if matches!(self.model.dofs[g], Dof::Free(_)) { 0.0 } else { self.ma[g] + self.fi[g] - self.fe[g] };
+        }
+        Ok(())
+    }
+
+    /// Output names in the scene's order.
+    pub fn output_names(&self) -> Vec<String> {
+        self.model.outputs.iter().map(|o| o.name.clone()).collect()
+    }
+
+    /// Current time (s) or load factor (static).
+    pub fn time(&self) -> f64 {
+        self.state.t
+    }
+
+    /// Sets input `i` (see `Model::inputs`) to `value` for the next `advance`. Before the first
+    /// step (or after `reset_inputs_hold`) the value also holds at the current time.
+    pub fn set_input(&mut self, i: usize, value: f64) {
+        self.state.inputs[i] = value;
+        if self.stats.steps == 0 {
+            self.state.inputs_prev[i] = value;
+            self.apply_all_motions_now();
+        }
+    }
+
+    /// Re-applies the prescribed motions at the current time with the current inputs (used
+    /// before the first step, when start values of motion inputs change the initial shape).
+    fn apply_all_motions_now(&mut self) {
+        for k in 0..self.model.constraints.len() {
+            self.model.apply_motion(k, self.state.t, &self.state.inputs_prev, &mut self.state.x);
+        }
+    }
+
+    /// The dynamic settings (None for static scenes).
+    pub fn dynamic_spec(&self) -> Option<&DynamicSpec> {
+        self.dynamic.as_ref()
+    }
+
+    /// The static settings (None for dynamic scenes).
+    pub fn static_spec(&self) -> Option<&StaticSpec> {
+        self.statics.as_ref()
+    }
+
+    /// Linear-solver counters (Cholesky vs LU).
+    pub fn linear_stats(&self) -> crate::linsolve::LinearStats {
+        self.lin.stats
+    }
+}
