@@ -236,13 +236,14 @@ impl ElementRef {
             let zmid = 0.5 * (z0 + z1);
             let zhalf = 0.5 * (z1 - z0);
             let cmat = layer.material.stiffness_matrix();
-            // Element-centre transformation for EAS (at the layer's mid-plane).
-            let (jc, _) = jacobian(q0, 0.0, 0.0, zmid, c);
+            // Element-centre transformation for EAS, at the laminate's mid-surface (zeta = 0)
+            // with this layer's ply angle.
+            let (jc, _) = jacobian(q0, 0.0, 0.0, 0.0, c);
             let detc = det3_cols(&jc);
             let gcc = inv3_cols(&jc).ok_or(GeometryError::NonPositiveJacobian {
                 xi: 0.0,
                 eta: 0.0,
-                zeta: zmid,
+                zeta: 0.0,
                 det: detc,
             })?;
             let t0 = strain_transform(&gcc, &fiber_frame(&jc, layer.angle));
@@ -270,13 +271,16 @@ impl ElementRef {
                                 c_par[a][b] = (0..6).map(|k| t[k][a] * ct[k][b]).sum();
                             }
                         }
-                        // EAS: G = detJc/detJ * T0 * M(xi, eta, zeta_layer)
+                        // EAS: G = detJc/detJ * T0 * M(xi, eta, zeta). zeta is the laminate's
+                        // thickness coordinate, so the thickness modes of the layers together
+                        // represent the linear through-thickness strain of bending (a
+                        // layer-local zeta would lock a multi-ply laminate in bending).
                         let mut mm = [[0.0; 5]; 6];
                         mm[0][0] = *xi;
                         mm[1][1] = *eta;
                         mm[2][2] = *xi;
                         mm[2][3] = *eta;
-                        mm[3][4] = *zl;
+                        mm[3][4] = zeta;
                         let f = detc / det;
                         let mut g = [[0.0; 5]; 6];
                         for a in 0..6 {

@@ -497,13 +497,21 @@ fn def_min_inc() -> f64 {
     1e-6
 }
 
-/// FMU exposure of a scene: which parameters and inputs the FMU has.
+/// FMU exposure of a scene: which parameters the FMU has (inputs come from the loads'
+/// `inputs` and the motions' `translation_inputs`/`angle_input`; outputs from `outputs`).
+/// See docs/fmi.md.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FmiSpec {
-    /// Exposed parameter names (see docs/scene.md for the list).
+    /// Exposed parameters by FMU variable name (`materials.ply.E[1]`, `layers[1].thickness`,
+    /// `load_scale`, ...); an entry ending in `*` selects every parameter with that prefix.
+    /// Empty: every parameter the scene has.
     #[serde(default)]
     pub parameters: Vec<String>,
+    /// Preferred communication step (s), written as `DefaultExperiment/@stepSize`; default:
+    /// the dynamic analysis' `output_interval`, else its `dt`.
+    #[serde(default)]
+    pub step_size: Option<f64>,
 }
 
 impl Scene {
