@@ -19,3 +19,5 @@ pub mod simulation;
 pub use scene::Scene;
 pub use simulation::{Simulation, SolveError, State, Stats};
 pub mod run;
+pub mod fmi;
+pub mod package;

@@ -8,7 +8,7 @@
 //! EAS residual is linear in the 5 parameters of each layer, so they are solved exactly in every
 //! evaluation (no inner iteration, no tolerance) and the condensed tangent is exact.
 
-use super::reference::{ans_weights, raw_strain, ElementRef, Frames, PointRef};
+use super::reference::{ans_weights, strain, ElementRef, Frames, PointRef};
 use super::shape::values;
 use crate::math::*;
 
@@ -125,6 +125,11 @@ pub fn evaluate(
     let ad = er.damping;
     let damped = ad != 0.0;
     let fr = Frames::new(q, &er.ans_s);
+    let mut u = [[0.0; 3]; 8];
+    for j in 0..8 {
+        u[j] = sub(&q[j], &er.q0[j]);
+    }
+    let fu = Frames::new(&u, &er.ans_s);
     let frd = if damped { Some(Frames::new(qd, &er.ans_s)) } else { None };
     out.f = [0.0; 24];
     out.energy = 0.0;
@@ -152,11 +157,7 @@ pub fn evaluate(
         let mut haq = [[0.0; 24]; 5];
         for (ip, pt) in pts.iter().enumerate() {
             let gi = l * npl + ip;
-            let (r, raw) = raw_strain(q, &pt.s, pt.xi, pt.eta, &fr, c, er.remedies.ans);
-            let mut eps = [0.0; 6];
-            for k in 0..6 {
-                eps[k] = raw[k] - pt.ref_strain[k];
-            }
+            let (r, eps) = strain(&er.q0, &u, &pt.s, &pt.r0, pt.xi, pt.eta, &er.frames0, &fu, c, er.remedies.ans);
             b_matrix(q, pt, &r, &fr, er, &mut bt);
             let mut eff = eps;
             if let Some(frd) = &frd {

@@ -50,8 +50,8 @@ pub struct PointRef {
     pub cg_par: [[f64; 5]; 6],
     /// EAS block G^T C G (5x5).
     pub gcg: [[f64; 5]; 5],
-    /// Parametric strain measures of the reference configuration (subtracted).
-    pub ref_strain: [f64; 6],
+    /// Reference derivatives X_xi, X_eta, X_zeta at the point.
+    pub r0: [V3; 3],
 }
 
 /// Reference data of one element.
@@ -71,6 +71,10 @@ pub struct ElementRef {
     /// (-1,0), (1,0) for gamma_yz (mid-surface).
     pub ans_s: [[[f64; 8]; 3]; 4],
     pub remedies: Remedies,
+    /// Reference nodal vectors.
+    pub q0: [V3; 8],
+    /// Reference derivatives at the ANS sampling points.
+    pub frames0: Frames,
     /// Consistent mass in Kronecker form: M = mass8 (x) I3 (kg).
     pub mass8: [[f64; 8]; 8],
     /// Generalized weight: gravity force = weight8[j] * g on nodal vector j (kg).
@@ -104,7 +108,8 @@ pub const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (0, 1), (2, 2), (0, 2), 
 
 /// Raw parametric strain measures of a nodal field (before subtracting the reference):
 /// compatible in-plane terms at the point, ANS terms from the sampling points and corners.
-pub(crate) struct Frames {
+#[derive(Clone, Debug)]
+pub struct Frames {
     /// r_xi, r_eta, r_zeta at the 4 ANS shear sampling points.
     pub rs: [[V3; 3]; 4],
 }
@@ -142,33 +147,51 @@ pub fn ans_weights(xi: f64, eta: f64) -> [f64; 4] {
     [0.5 * (1.0 - eta), 0.5 * (1.0 + eta), 0.5 * (1.0 - xi), 0.5 * (1.0 + xi)]
 }
 
-/// Raw (unshifted) parametric engineering strain measures at a point for field q:
-/// [r_xi.r_xi/2, r_eta.r_eta/2, r_xi.r_eta, zz, xz, yz] (ANS or compatible per `ans`).
-pub(crate) fn raw_strain(
-    q: &[V3; 8],
+/// `a.b + b.a`-style symmetric difference `r_m.r_n - R_m.R_n` from reference vectors and
+/// displacement derivatives, without cancellation: `R_m.u_n + u_m.R_n + u_m.u_n`.
+#[inline]
+fn dprod(rm: &V3, um: &V3, rn: &V3, un: &V3) -> f64 {
+    dot(rm, un) + dot(um, rn) + dot(um, un)
+}
+
+/// Parametric engineering strains at a point (reference subtracted analytically):
+/// [xx, yy, xy, zz, xz, yz], compatible in-plane terms at the point, ANS terms from the
+/// sampling points and corners (or compatible when `ans` is off). `r0` are the reference
+/// derivatives at the point, `u` the nodal displacement vectors, `fu`/`f0` the displacement
+/// and reference derivatives at the ANS sampling points. Returns the current derivatives too.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn strain(
+    q0: &[V3; 8],
+    u: &[V3; 8],
     s: &[[f64; 8]; 3],
+    r0: &[V3; 3],
     xi: f64,
     eta: f64,
-    frames: &Frames,
+    f0: &Frames,
+    fu: &Frames,
     c: f64,
     ans: bool,
 ) -> ([V3; 3], [f64; 6]) {
-    let r = [combine(&s[0], q), combine(&s[1], q), combine(&s[2], q)];
+    let du = [combine(&s[0], u), combine(&s[1], u), combine(&s[2], u)];
+    let r = [add(&r0[0], &du[0]), add(&r0[1], &du[1]), add(&r0[2], &du[2])];
     let mut e = [
-        0.5 * dot(&r[0], &r[0]),
-        0.5 * dot(&r[1], &r[1]),
-        dot(&r[0], &r[1]),
-        0.5 * dot(&r[2], &r[2]),
-        dot(&r[0], &r[2]),
-        dot(&r[1], &r[2]),
+        0.5 * dprod(&r0[0], &du[0], &r0[0], &du[0]),
+        0.5 * dprod(&r0[1], &du[1], &r0[1], &du[1]),
+        dprod(&r0[0], &du[0], &r0[1], &du[1]),
+        0.5 * dprod(&r0[2], &du[2], &r0[2], &du[2]),
+        dprod(&r0[0], &du[0], &r0[2], &du[2]),
+        dprod(&r0[1], &du[1], &r0[2], &du[2]),
     ];
     if ans {
         let sv = values(xi, eta);
         let h2 = 0.125 * c * c;
-        e[3] = (0..4).map(|k| sv[k] * h2 * dot(&q[2 * k + 1], &q[2 * k + 1])).sum();
+        e[3] = (0..4)
+            .map(|k| sv[k] * h2 * dprod(&q0[2 * k + 1], &u[2 * k + 1], &q0[2 * k + 1], &u[2 * k + 1]))
+            .sum();
         let w = ans_weights(xi, eta);
-        e[4] = w[0] * dot(&frames.rs[0][0], &frames.rs[0][2]) + w[1] * dot(&frames.rs[1][0], &frames.rs[1][2]);
-        e[5] = w[2] * dot(&frames.rs[2][1], &frames.rs[2][2]) + w[3] * dot(&frames.rs[3][1], &frames.rs[3][2]);
+        let g = |p: usize, m: usize| dprod(&f0.rs[p][m], &fu.rs[p][m], &f0.rs[p][2], &fu.rs[p][2]);
+        e[4] = w[0] * g(0, 0) + w[1] * g(1, 0);
+        e[5] = w[2] * g(2, 1) + w[3] * g(3, 1);
     }
     (r, e)
 }
@@ -306,7 +329,6 @@ impl ElementRef {
                                 gcg[a][b] = (0..6).map(|k| g[k][a] * cg[k][b]).sum();
                             }
                         }
-                        let (_, ref_strain) = raw_strain(q0, &s, *xi, *eta, &frames0, c, remedies.ans);
                         points.push(PointRef {
                             xi: *xi,
                             eta: *eta,
@@ -315,7 +337,7 @@ impl ElementRef {
                             c_par,
                             cg_par,
                             gcg,
-                            ref_strain,
+                            r0: j,
                         });
                         let _ = (li, t);
                     }
@@ -359,6 +381,8 @@ impl ElementRef {
             damping: section.damping,
             ans_s,
             remedies,
+            q0: *q0,
+            frames0,
             mass8,
             weight8,
             volume,

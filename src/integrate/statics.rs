@@ -75,7 +75,7 @@ impl Simulation {
         let zero_v = vec![0.0; ndof];
         let length = self.model.mesh.extent().max(1e-300);
         let mut residuals = Vec::new();
-        // set when the last correction was at round-off size (1e-11 of the model size): the
+        // set when the last correction was at round-off size (1e-13 of the model size): the
         // residual has then reached its floating-point floor
         let mut tiny_step = false;
         for it in 0..=maxit {
@@ -125,7 +125,7 @@ impl Simulation {
                 self.state.x[g] += self.rhs[i];
                 dmax = dmax.max(self.rhs[i].abs());
             }
-            tiny_step = dmax <= 1e-11 * length;
+            tiny_step = dmax <= 1e-13 * length;
             if dmax > 10.0 * length {
                 return Err(AttemptError::Diverged(format!("Newton correction {dmax:.3e} m exceeds 10x the model size")));
             }

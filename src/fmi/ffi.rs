@@ -1,0 +1,711 @@
+//! The 34 FMI 2.0 Co-Simulation exports (25 common + 9 co-simulation), each behind one panic
+//! boundary: a panic is caught, logged through the instance's logger (never printed), the
+//! instance enters the error state and the call returns `fmi2Error`; the host process lives.
+//!
+//! `fmi2Component` is an opaque `Box<Instance>`; FMU states are opaque `Box<Snapshot>`s owned
+//! by their instance (checked on use, freed with it).
+
+#![allow(non_snake_case, clippy::missing_safety_doc)]
+
+use super::instance::{Instance, Snapshot, INSTANCE_MAGIC};
+use super::logger::{Cat, Logger, Sink};
+use super::types::*;
+use std::cell::Cell;
+use std::ffi::{c_void, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+use std::ptr::null_mut;
+use std::sync::Once;
+
+// ------------------------------------------------------------------------- panic boundary
+
+thread_local! {
+    /// Nesting depth of FMI calls on this thread (the hook only captures panics inside them).
+    static DEPTH: Cell<u32> = const { Cell::new(0) };
+    /// The message of the last captured panic (a leaked Box<String>, taken by `guarded`).
+    /// Raw pointers need no thread-local destructor, so nothing is left registered when the
+    /// library is unloaded.
+    static PANIC_MSG: Cell<*mut String> = const { Cell::new(std::ptr::null_mut()) };
+}
+
+static HOOK: Once = Once::new();
+
+fn install_hook() {
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if DEPTH.with(|d| d.get()) == 0 {
+                // not ours (the library is linked into a Rust program): default behaviour
+                previous(info);
+                return;
+            }
+            let payload = info.payload();
+            let text = if let Some(s) = payload.downcast_ref::<&str>() {
+                (*s).to_string()
+            } else if let Some(s) = payload.downcast_ref::<String>() {
+                s.clone()
+            } else {
+                "unknown panic payload".to_string()
+            };
+            let text = match info.location() {
+                Some(l) => format!("{text} at {}:{}", l.file(), l.line()),
+                None => text,
+            };
+            let old = PANIC_MSG.with(|m| m.replace(Box::into_raw(Box::new(text))));
+            if !old.is_null() {
+                // SAFETY: produced by Box::into_raw above and not taken since.
+                drop(unsafe { Box::from_raw(old) });
+            }
+        }));
+    });
+}
+
+/// Runs `f`, catching panics; Err carries the panic message.
+fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    install_hook();
+    DEPTH.with(|d| d.set(d.get() + 1));
+    let r = catch_unwind(AssertUnwindSafe(f));
+    DEPTH.with(|d| d.set(d.get() - 1));
+    r.map_err(|_| {
+        let p = PANIC_MSG.with(|m| m.replace(std::ptr::null_mut()));
+        if p.is_null() {
+            "panic".to_string()
+        } else {
+            // SAFETY: produced by Box::into_raw in the hook.
+            *unsafe { Box::from_raw(p) }
+        }
+    })
+}
+
+/// The instance behind `c`, if it looks like a live one.
+unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
+    if c.is_null() {
+        return None;
+    }
+    let i = &mut *(c as *mut Instance);
+    (i.magic == INSTANCE_MAGIC).then_some(i)
+}
+
+/// Runs an instance call behind the panic boundary.
+fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
+    // SAFETY: the master passes a component from fmi2Instantiate (checked by magic).
+    let Some(inst) = (unsafe { instance(c) }) else { return fmi2Error };
+    let ip: *mut Instance = inst;
+    // SAFETY: `ip` is valid for the whole call; the closure is the only user while it runs.
+    match guarded(|| f(unsafe { &mut *ip })) {
+        Ok(s) => s,
+        Err(msg) => {
+            let inst = unsafe { &mut *ip };
+            let _ = guarded(|| {
+                inst.error(&format!("{func}: internal error (panic: {msg}); the instance is unusable until fmi2Reset"))
+            });
+            inst.run.mode = super::instance::Mode::Error;
+            fmi2Error
+        }
+    }
+}
+
+/// A slice from a C array; `n == 0` is always fine, NULL with `n > 0` is None.
+unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+    if n == 0 {
+        Some(&[])
+    } else if p.is_null() {
+        None
+    } else {
+        Some(std::slice::from_raw_parts(p, n))
+    }
+}
+
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+    if n == 0 {
+        Some(&mut [])
+    } else if p.is_null() {
+        None
+    } else {
+        Some(std::slice::from_raw_parts_mut(p, n))
+    }
+}
+
+unsafe fn string(s: fmi2String) -> Option<String> {
+    (!s.is_null()).then(|| CStr::from_ptr(s).to_string_lossy().into_owned())
+}
+
+fn null_arg(i: &mut Instance, func: &str, what: &str) -> fmi2Status {
+    i.error(&format!("{func}: {what} is NULL"))
+}
+
+// ------------------------------------------------------------------------- common functions
+
+#[unsafe(no_mangle)]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const fmi2Char {
+    c"default".as_ptr()
+}
+
+#[unsafe(no_mangle)]
+pub extern "C" fn fmi2GetVersion() -> *const fmi2Char {
+    c"2.0".as_ptr()
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    loggingOn: fmi2Boolean,
+    nCategories: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    with(c, "fmi2SetDebugLogging", |i| {
+        let Some(cats) = slice(categories, nCategories) else { return null_arg(i, "fmi2SetDebugLogging", "categories") };
+        let mut names = Vec::with_capacity(cats.len());
+        for &p in cats {
+            match string(p) {
+                Some(s) => names.push(s),
+                None => return null_arg(i, "fmi2SetDebugLogging", "a category name"),
+            }
+        }
+        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+        i.set_debug_logging(loggingOn != 0, &refs)
+    })
+}
+
+/// Path of this shared library (for the resources fallback).
+fn library_path() -> Option<PathBuf> {
+    // SAFETY: dladdr only reads; the address is one of our functions.
+    unsafe {
+        let mut info: libc::Dl_info = std::mem::zeroed();
+        let addr = fmi2Instantiate as *const c_void;
+        if libc::dladdr(addr, &mut info) != 0 && !info.dli_fname.is_null() {
+            let p = CStr::from_ptr(info.dli_fname).to_string_lossy().into_owned();
+            return Some(PathBuf::from(p));
+        }
+    }
+    None
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instanceName: fmi2String,
+    fmuType: fmi2Type,
+    fmuGUID: fmi2String,
+    fmuResourceLocation: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    visible: fmi2Boolean,
+    loggingOn: fmi2Boolean,
+) -> fmi2Component {
+    let _ = visible;
+    if functions.is_null() {
+        return null_mut();
+    }
+    // Copy the callbacks: the struct itself need not outlive this call.
+    let cb: fmi2CallbackFunctions = *functions;
+    if cb.logger.is_none() {
+        return null_mut();
+    }
+    let r = guarded(|| {
+        let name = string(instanceName).unwrap_or_default();
+        let log = Logger::new(Sink::C { logger: cb.logger, env: cb.componentEnvironment }, &name, loggingOn != 0);
+        let fail = |msg: &str| {
+            log.log(fmi2Error, Cat::Error, &format!("fmi2Instantiate: {msg}"));
+        };
+        if name.trim().is_empty() {
+            fail("instanceName is NULL or empty");
+            return null_mut();
+        }
+        if fmuType != fmi2CoSimulation {
+            fail(&format!(
+                "fmuType {fmuType} requested: this FMU supports Co-Simulation (fmi2CoSimulation = 1) only, not Model Exchange"
+            ));
+            return null_mut();
+        }
+        let Some(guid) = string(fmuGUID) else {
+            fail("fmuGUID is NULL");
+            return null_mut();
+        };
+        let location = string(fmuResourceLocation);
+        let lib = library_path();
+        let decoded = location.as_deref().and_then(super::uri::decode_resource_location).filter(|p| p.is_dir());
+        let resources = match decoded {
+            Some(p) => p,
+            None => match lib.as_deref().and_then(super::uri::resources_beside_library) {
+                Some(p) => {
+                    log.log(
+                        fmi2OK,
+                        Cat::Events,
+                        &format!(
+                            "fmuResourceLocation {:?} is not a usable directory; using {} beside the library",
+                            location.as_deref().unwrap_or("NULL"),
+                            p.display()
+                        ),
+                    );
+                    p
+                }
+                None => {
+                    fail(&format!(
+                        "fmuResourceLocation {:?} is not a usable file URI of the resources directory, and there is none beside the library",
+                        location.as_deref().unwrap_or("NULL")
+                    ));
+                    return null_mut();
+                }
+            },
+        };
+        let id = lib.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned());
+        match Instance::new(log, &resources, Some(&guid), id.as_deref()) {
+            Ok(inst) => Box::into_raw(Box::new(inst)) as fmi2Component,
+            Err(e) => {
+                // the logger moved into Instance::new; build a new one for the message
+                let log = Logger::new(Sink::C { logger: cb.logger, env: cb.componentEnvironment }, &name, loggingOn != 0);
+                log.log(fmi2Error, Cat::Error, &format!("fmi2Instantiate: {}", e.0));
+                null_mut()
+            }
+        }
+    });
+    match r {
+        Ok(c) => c,
+        Err(msg) => {
+            let name = string(instanceName).unwrap_or_default();
+            let log = Logger::new(Sink::C { logger: cb.logger, env: cb.componentEnvironment }, &name, true);
+            let _ = guarded(|| log.log(fmi2Error, Cat::Error, &format!("fmi2Instantiate: internal error (panic: {msg})")));
+            null_mut()
+        }
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    let Some(inst) = instance(c) else { return };
+    let ip: *mut Instance = inst;
+    let _ = guarded(|| {
+        let inst = &mut *ip;
+        inst.trace(|| "fmi2FreeInstance".into());
+        for p in inst.snapshots.drain() {
+            drop(Box::from_raw(p as *mut Snapshot));
+        }
+        inst.magic = 0;
+        drop(Box::from_raw(ip));
+    });
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    toleranceDefined: fmi2Boolean,
+    tolerance: fmi2Real,
+    startTime: fmi2Real,
+    stopTimeDefined: fmi2Boolean,
+    stopTime: fmi2Real,
+) -> fmi2Status {
+    with(c, "fmi2SetupExperiment", |i| {
+        i.trace(|| format!("fmi2SetupExperiment(toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime})"));
+        i.setup_experiment((toleranceDefined != 0).then_some(tolerance), startTime, (stopTimeDefined != 0).then_some(stopTime))
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    with(c, "fmi2EnterInitializationMode", |i| {
+        i.trace(|| "fmi2EnterInitializationMode".into());
+        i.enter_initialization_mode()
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    with(c, "fmi2ExitInitializationMode", |i| {
+        i.trace(|| "fmi2ExitInitializationMode".into());
+        i.exit_initialization_mode()
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    with(c, "fmi2Terminate", |i| {
+        i.trace(|| "fmi2Terminate".into());
+        i.terminate()
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    with(c, "fmi2Reset", |i| {
+        i.trace(|| "fmi2Reset".into());
+        i.reset()
+    })
+}
+
+macro_rules! getter {
+    ($fname:ident, $ty:ty, $method:ident) => {
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $fname(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: *mut $ty,
+        ) -> fmi2Status {
+            const NAME: &str = stringify!($fname);
+            with(c, NAME, |i| {
+                let Some(vrs) = slice(vr, nvr) else { return null_arg(i, NAME, "vr") };
+                let Some(out) = slice_mut(value, nvr) else { return null_arg(i, NAME, "value") };
+                i.trace(|| format!("{NAME}(vr={vrs:?})"));
+                i.$method(vrs, out)
+            })
+        }
+    };
+}
+
+macro_rules! setter {
+    ($fname:ident, $ty:ty, $method:ident) => {
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $fname(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: *const $ty,
+        ) -> fmi2Status {
+            const NAME: &str = stringify!($fname);
+            with(c, NAME, |i| {
+                let Some(vrs) = slice(vr, nvr) else { return null_arg(i, NAME, "vr") };
+                let Some(vals) = slice(value, nvr) else { return null_arg(i, NAME, "value") };
+                i.trace(|| format!("{NAME}(vr={vrs:?}, value={vals:?})"));
+                i.$method(vrs, vals)
+            })
+        }
+    };
+}
+
+getter!(fmi2GetReal, fmi2Real, get_real);
+getter!(fmi2GetInteger, fmi2Integer, get_integer);
+setter!(fmi2SetReal, fmi2Real, set_real);
+setter!(fmi2SetInteger, fmi2Integer, set_integer);
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    with(c, "fmi2GetBoolean", |i| {
+        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, "fmi2GetBoolean", "vr") };
+        if nvr > 0 && value.is_null() {
+            return null_arg(i, "fmi2GetBoolean", "value");
+        }
+        i.no_such_type("fmi2GetBoolean", vrs, false)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    with(c, "fmi2GetString", |i| {
+        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, "fmi2GetString", "vr") };
+        if nvr > 0 && value.is_null() {
+            return null_arg(i, "fmi2GetString", "value");
+        }
+        i.no_such_type("fmi2GetString", vrs, false)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
+    with(c, "fmi2SetBoolean", |i| {
+        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, "fmi2SetBoolean", "vr") };
+        if nvr > 0 && value.is_null() {
+            return null_arg(i, "fmi2SetBoolean", "value");
+        }
+        i.no_such_type("fmi2SetBoolean", vrs, true)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    with(c, "fmi2SetString", |i| {
+        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, "fmi2SetString", "vr") };
+        if nvr > 0 && value.is_null() {
+            return null_arg(i, "fmi2SetString", "value");
+        }
+        i.no_such_type("fmi2SetString", vrs, true)
+    })
+}
+
+// ------------------------------------------------------------------------- FMU state
+
+/// Whether `p` is a state handed out by this instance.
+fn owned(i: &Instance, p: fmi2FMUstate) -> bool {
+    !p.is_null() && i.snapshots.contains(&(p as usize))
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
+    with(c, "fmi2GetFMUstate", |i| {
+        if let Err(s) = i.state_allowed("fmi2GetFMUstate") {
+            return s;
+        }
+        if FMUstate.is_null() {
+            return null_arg(i, "fmi2GetFMUstate", "FMUstate");
+        }
+        let snap = i.snapshot();
+        let cur = *FMUstate;
+        if cur.is_null() {
+            let p = Box::into_raw(Box::new(snap));
+            i.snapshots.insert(p as usize);
+            *FMUstate = p as fmi2FMUstate;
+        } else if owned(i, cur) {
+            *(cur as *mut Snapshot) = snap;
+        } else {
+            return i.error("fmi2GetFMUstate: *FMUstate is neither NULL nor a state of this instance");
+        }
+        i.trace(|| format!("fmi2GetFMUstate -> {:p} at t = {}", *FMUstate, i.time()));
+        fmi2OK
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
+    with(c, "fmi2SetFMUstate", |i| {
+        if let Err(s) = i.state_allowed("fmi2SetFMUstate") {
+            return s;
+        }
+        if !owned(i, FMUstate) {
+            return i.error("fmi2SetFMUstate: FMUstate is NULL or not a state of this instance");
+        }
+        let snap = (*(FMUstate as *const Snapshot)).clone();
+        i.trace(|| format!("fmi2SetFMUstate({FMUstate:p})"));
+        i.restore(&snap)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
+    with(c, "fmi2FreeFMUstate", |i| {
+        if FMUstate.is_null() || (*FMUstate).is_null() {
+            return fmi2OK;
+        }
+        let p = *FMUstate;
+        if !i.snapshots.remove(&(p as usize)) {
+            return i.error("fmi2FreeFMUstate: not a state of this instance (already freed?)");
+        }
+        drop(Box::from_raw(p as *mut Snapshot));
+        *FMUstate = null_mut();
+        fmi2OK
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, FMUstate: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+    with(c, "fmi2SerializedFMUstateSize", |i| {
+        if let Err(s) = i.state_allowed("fmi2SerializedFMUstateSize") {
+            return s;
+        }
+        if size.is_null() {
+            return null_arg(i, "fmi2SerializedFMUstateSize", "size");
+        }
+        if !owned(i, FMUstate) {
+            return i.error("fmi2SerializedFMUstateSize: FMUstate is NULL or not a state of this instance");
+        }
+        *size = i.serialize(&*(FMUstate as *const Snapshot)).len();
+        fmi2OK
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    serializedState: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    with(c, "fmi2SerializeFMUstate", |i| {
+        if let Err(s) = i.state_allowed("fmi2SerializeFMUstate") {
+            return s;
+        }
+        if !owned(i, FMUstate) {
+            return i.error("fmi2SerializeFMUstate: FMUstate is NULL or not a state of this instance");
+        }
+        let bytes = i.serialize(&*(FMUstate as *const Snapshot));
+        if size < bytes.len() {
+            return i.error(&format!("fmi2SerializeFMUstate: buffer of {size} bytes is smaller than the state ({} bytes)", bytes.len()));
+        }
+        let Some(out) = slice_mut(serializedState as *mut u8, bytes.len()) else {
+            return null_arg(i, "fmi2SerializeFMUstate", "serializedState");
+        };
+        out.copy_from_slice(&bytes);
+        fmi2OK
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    serializedState: *const fmi2Byte,
+    size: usize,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    with(c, "fmi2DeSerializeFMUstate", |i| {
+        if let Err(s) = i.state_allowed("fmi2DeSerializeFMUstate") {
+            return s;
+        }
+        if FMUstate.is_null() {
+            return null_arg(i, "fmi2DeSerializeFMUstate", "FMUstate");
+        }
+        let Some(bytes) = slice(serializedState as *const u8, size) else {
+            return null_arg(i, "fmi2DeSerializeFMUstate", "serializedState");
+        };
+        let snap = match i.deserialize(bytes) {
+            Ok(s) => s,
+            Err(st) => return st,
+        };
+        let cur = *FMUstate;
+        if owned(i, cur) {
+            *(cur as *mut Snapshot) = snap;
+        } else {
+            let p = Box::into_raw(Box::new(snap));
+            i.snapshots.insert(p as usize);
+            *FMUstate = p as fmi2FMUstate;
+        }
+        fmi2OK
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    vUnknown_ref: *const fmi2ValueReference,
+    nUnknown: usize,
+    vKnown_ref: *const fmi2ValueReference,
+    nKnown: usize,
+    dvKnown: *const fmi2Real,
+    dvUnknown: *mut fmi2Real,
+) -> fmi2Status {
+    let _ = (vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
+    with(c, "fmi2GetDirectionalDerivative", |i| {
+        i.unsupported("fmi2GetDirectionalDerivative", "providesDirectionalDerivative = false")
+    })
+}
+
+// ------------------------------------------------------------------------- co-simulation
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    let _ = (vr, order, value);
+    with(c, "fmi2SetRealInputDerivatives", |i| {
+        if nvr == 0 {
+            return fmi2OK;
+        }
+        i.unsupported("fmi2SetRealInputDerivatives", "canInterpolateInputs = false")
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    let _ = (vr, order, value);
+    with(c, "fmi2GetRealOutputDerivatives", |i| {
+        if nvr == 0 {
+            return fmi2OK;
+        }
+        i.unsupported("fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder = 0")
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2DoStep(
+    c: fmi2Component,
+    currentCommunicationPoint: fmi2Real,
+    communicationStepSize: fmi2Real,
+    noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+) -> fmi2Status {
+    with(c, "fmi2DoStep", |i| {
+        i.trace(|| {
+            format!("fmi2DoStep(currentCommunicationPoint={currentCommunicationPoint}, communicationStepSize={communicationStepSize}, noSetFMUStatePriorToCurrentPoint={noSetFMUStatePriorToCurrentPoint})")
+        });
+        i.do_step(currentCommunicationPoint, communicationStepSize)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    with(c, "fmi2CancelStep", |i| i.unsupported("fmi2CancelStep", "fmi2DoStep runs synchronously: there is no step in progress"))
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+    with(c, "fmi2GetStatus", |i| {
+        if value.is_null() {
+            return null_arg(i, "fmi2GetStatus", "value");
+        }
+        i.get_status("fmi2GetStatus", s)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
+    with(c, "fmi2GetRealStatus", |i| {
+        if value.is_null() {
+            return null_arg(i, "fmi2GetRealStatus", "value");
+        }
+        i.get_real_status(s, &mut *value)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Integer) -> fmi2Status {
+    with(c, "fmi2GetIntegerStatus", |i| {
+        if value.is_null() {
+            return null_arg(i, "fmi2GetIntegerStatus", "value");
+        }
+        i.get_status("fmi2GetIntegerStatus", s)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+    with(c, "fmi2GetBooleanStatus", |i| {
+        if value.is_null() {
+            return null_arg(i, "fmi2GetBooleanStatus", "value");
+        }
+        i.get_boolean_status(s, &mut *value)
+    })
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2String) -> fmi2Status {
+    with(c, "fmi2GetStringStatus", |i| {
+        if value.is_null() {
+            return null_arg(i, "fmi2GetStringStatus", "value");
+        }
+        i.get_status("fmi2GetStringStatus", s)
+    })
+}
+
+// ------------------------------------------------------------------------- test support
+
+/// Not part of FMI: panics inside the boundary of `c`, so tests can prove that a panic
+/// becomes `fmi2Error`, a log message, and a poisoned instance, and never kills the host.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn ancf_shell_fmi_test_panic(c: fmi2Component) -> fmi2Status {
+    with(c, "ancf_shell_fmi_test_panic", |_| panic!("deliberate test panic"))
+}

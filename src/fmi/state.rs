@@ -1,0 +1,250 @@
+//! Serialized FMU states: a self-describing, versioned, checksummed byte format that a fresh
+//! instance in another process can restore.
+//!
+//! Layout (all integers little-endian):
+//! ```text
+//! magic      12 bytes  "ANCFSHELLFMU"
+//! version    u32       FORMAT_VERSION
+//! length     u64       total length in bytes, checksum included
+//! guid       u32 length + UTF-8 bytes (must equal the restoring FMU's GUID)
+//! payload    see `put_snapshot`
+//! checksum   32 bytes  SHA-256 of everything before it
+//! ```
+//! Doubles are stored as their IEEE-754 bits, so a restored state is bit-identical.
+
+use super::instance::{Mode, Run, SimSnapshot, Snapshot};
+use crate::simulation::State;
+
+pub const MAGIC: &[u8; 12] = b"ANCFSHELLFMU";
+pub const FORMAT_VERSION: u32 = 1;
+
+struct W(Vec<u8>);
+
+impl W {
+    fn u8(&mut self, v: u8) {
+        self.0.push(v);
+    }
+    fn u32(&mut self, v: u32) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.u64(v.to_bits());
+    }
+    fn vec(&mut self, v: &[f64]) {
+        self.u64(v.len() as u64);
+        for &x in v {
+            self.f64(x);
+        }
+    }
+    fn opt(&mut self, v: Option<f64>) {
+        match v {
+            Some(x) => {
+                self.u8(1);
+                self.f64(x);
+            }
+            None => self.u8(0),
+        }
+    }
+}
+
+struct Rd<'a> {
+    b: &'a [u8],
+    p: usize,
+}
+
+impl<'a> Rd<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        if self.b.len() - self.p < n {
+            return Err(format!("truncated state (needs {n} more bytes at offset {})", self.p));
+        }
+        let s = &self.b[self.p..self.p + n];
+        self.p += n;
+        Ok(s)
+    }
+    fn u8(&mut self) -> Result<u8, String> {
+        Ok(self.take(1)?[0])
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    fn f64(&mut self) -> Result<f64, String> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+    fn len(&mut self, each: usize) -> Result<usize, String> {
+        let n = self.u64()?;
+        let left = (self.b.len() - self.p) as u64;
+        if n.saturating_mul(each as u64) > left {
+            return Err(format!("corrupted state: a length of {n} at offset {} exceeds the data", self.p - 8));
+        }
+        Ok(n as usize)
+    }
+    fn vec(&mut self) -> Result<Vec<f64>, String> {
+        let n = self.len(8)?;
+        (0..n).map(|_| self.f64()).collect()
+    }
+    fn bool(&mut self) -> Result<bool, String> {
+        match self.u8()? {
+            0 => Ok(false),
+            1 => Ok(true),
+            v => Err(format!("corrupted state: flag value {v}")),
+        }
+    }
+    fn opt(&mut self) -> Result<Option<f64>, String> {
+        Ok(if self.bool()? { Some(self.f64()?) } else { None })
+    }
+}
+
+fn put_snapshot(w: &mut W, s: &Snapshot) {
+    let r = &s.run;
+    w.u8(r.mode as u8);
+    w.u8(r.setup_done as u8);
+    w.f64(r.start_time);
+    w.opt(r.stop_time);
+    w.vec(&r.params);
+    w.vec(&r.inputs);
+    w.f64(r.static_time);
+    w.f64(r.last_successful_time);
+    w.u8(r.terminated as u8);
+    match &r.prepared {
+        Some((p, i)) => {
+            w.u8(1);
+            w.vec(p);
+            w.vec(i);
+        }
+        None => w.u8(0),
+    }
+    match &s.sim {
+        Some(ss) => {
+            w.u8(1);
+            let st = &ss.state;
+            w.f64(st.t);
+            w.vec(&st.x);
+            w.vec(&st.v);
+            w.vec(&st.a);
+            w.u64(st.eas.len() as u64);
+            for e in &st.eas {
+                for &x in e {
+                    w.f64(x);
+                }
+            }
+            w.vec(&st.prev_force);
+            w.vec(&st.reactions);
+            w.f64(st.strain_energy);
+            w.vec(&st.inputs);
+            w.vec(&st.inputs_prev);
+            w.f64(st.h_next);
+            for c in ss.counters {
+                w.u64(c);
+            }
+        }
+        None => w.u8(0),
+    }
+}
+
+fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
+    let mode = r.u8()?;
+    let mode = Mode::from_u8(mode).ok_or_else(|| format!("corrupted state: mode {mode}"))?;
+    let setup_done = r.bool()?;
+    let start_time = r.f64()?;
+    let stop_time = r.opt()?;
+    let params = r.vec()?;
+    let inputs = r.vec()?;
+    let static_time = r.f64()?;
+    let last_successful_time = r.f64()?;
+    let terminated = r.bool()?;
+    let prepared = if r.bool()? { Some((r.vec()?, r.vec()?)) } else { None };
+    let sim = if r.bool()? {
+        let t = r.f64()?;
+        let x = r.vec()?;
+        let v = r.vec()?;
+        let a = r.vec()?;
+        let n = r.len(40)?;
+        let mut eas = Vec::with_capacity(n);
+        for _ in 0..n {
+            let mut e = [0.0; 5];
+            for x in &mut e {
+                *x = r.f64()?;
+            }
+            eas.push(e);
+        }
+        let prev_force = r.vec()?;
+        let reactions = r.vec()?;
+        let strain_energy = r.f64()?;
+        let s_inputs = r.vec()?;
+        let inputs_prev = r.vec()?;
+        let h_next = r.f64()?;
+        let mut counters = [0u64; 5];
+        for c in &mut counters {
+            *c = r.u64()?;
+        }
+        Some(SimSnapshot {
+            state: State { t, x, v, a, eas, prev_force, reactions, strain_energy, inputs: s_inputs, inputs_prev, h_next },
+            counters,
+        })
+    } else {
+        None
+    };
+    let all_finite = [start_time, static_time, last_successful_time].iter().all(|x| x.is_finite())
+        && params.iter().chain(&inputs).all(|x| x.is_finite());
+    if !all_finite {
+        return Err("corrupted state: non-finite time, parameter or input".into());
+    }
+    let run = Run { mode, setup_done, start_time, stop_time, params, inputs, static_time, last_successful_time, terminated, prepared };
+    Ok(Snapshot { run, sim })
+}
+
+/// Serializes a snapshot for an FMU with GUID `guid`.
+pub fn encode(s: &Snapshot, guid: &str) -> Vec<u8> {
+    let mut w = W(Vec::new());
+    w.0.extend_from_slice(MAGIC);
+    w.u32(FORMAT_VERSION);
+    w.u64(0); // length, patched below
+    w.u32(guid.len() as u32);
+    w.0.extend_from_slice(guid.as_bytes());
+    put_snapshot(&mut w, s);
+    let total = (w.0.len() + 32) as u64;
+    w.0[16..24].copy_from_slice(&total.to_le_bytes());
+    let sum = super::hash::sha256(&w.0);
+    w.0.extend_from_slice(&sum);
+    w.0
+}
+
+/// Checks and decodes serialized bytes; `guid` is the restoring FMU's.
+pub fn decode(b: &[u8], guid: &str) -> Result<Snapshot, String> {
+    if b.len() < 12 + 4 + 8 + 4 + 32 {
+        return Err(format!("{} bytes are too few for a serialized FMU state", b.len()));
+    }
+    if &b[..12] != MAGIC {
+        return Err("not a serialized state of this FMU (bad magic)".into());
+    }
+    let mut r = Rd { b, p: 12 };
+    let version = r.u32()?;
+    if version != FORMAT_VERSION {
+        return Err(format!("state format version {version} is not supported (this FMU reads version {FORMAT_VERSION})"));
+    }
+    let total = r.u64()?;
+    if total != b.len() as u64 {
+        return Err(format!("the state says it has {total} bytes but {} were given (truncated or padded)", b.len()));
+    }
+    let body = &b[..b.len() - 32];
+    if super::hash::sha256(body)[..] != b[b.len() - 32..] {
+        return Err("checksum mismatch: the serialized state is corrupted".into());
+    }
+    let mut r = Rd { b: body, p: 24 };
+    let glen = r.u32()? as usize;
+    let g = r.take(glen)?;
+    if g != guid.as_bytes() {
+        return Err(format!("the state belongs to an FMU with GUID '{}', not '{guid}'", String::from_utf8_lossy(g)));
+    }
+    let s = get_snapshot(&mut r)?;
+    if r.p != body.len() {
+        return Err(format!("corrupted state: {} unread bytes", body.len() - r.p));
+    }
+    Ok(s)
+}

@@ -1,0 +1,508 @@
+//! The variable table of an FMU, built from its scene: `time`, the exposed parameters, the
+//! inputs and the outputs, with units. The same table writes `modelDescription.xml`
+//! (`xml.rs`) and answers `fmi2Get*`/`fmi2Set*` (`instance.rs`), so the two cannot disagree.
+//!
+//! Value references are numbered 0, 1, 2, ... in table order (`time` is 0), unique across all
+//! base types.
+
+use crate::model::{InputKind, Model};
+use crate::scene::{AnalysisSpec, MaterialSpec, Quantity, Scene};
+
+/// Causality of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Independent,
+    Parameter,
+    Input,
+    Output,
+}
+
+impl Causality {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Causality::Independent => "independent",
+            Causality::Parameter => "parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        }
+    }
+}
+
+/// Variability of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    /// Set before `fmi2ExitInitializationMode` only.
+    Fixed,
+    /// May also be set between steps.
+    Tunable,
+    Continuous,
+}
+
+impl Variability {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+/// Base type of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+}
+
+/// Where a parameter's value goes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamTarget {
+    /// A JSON pointer into the fully expanded scene (`serde_json::to_value(&scene)`): the scene
+    /// is rebuilt with the new value when initialization ends.
+    Json(String),
+    /// Multiplies the scene's own loads (forces, moments, edge loads, pressures; not gravity
+    /// and not the FMU inputs). Tunable: applied to the running model between steps.
+    LoadScale,
+}
+
+/// What a variable is.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Role {
+    Time,
+    /// Index into `Table::params`.
+    Param(usize),
+    /// Index into the model's inputs.
+    Input(usize),
+    /// Index into the model's outputs.
+    Output(usize),
+}
+
+/// One scalar variable.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variable {
+    pub name: String,
+    pub vr: u32,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// Start value (parameters, inputs); None for time and outputs (initial = calculated).
+    pub start: Option<f64>,
+    /// Unit name (declared in `UNITS`), None for dimensionless.
+    pub unit: Option<&'static str>,
+    pub description: String,
+    pub role: Role,
+}
+
+/// An exposed parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    /// Index of its variable in `Table::vars`.
+    pub var: usize,
+    pub target: ParamTarget,
+    pub start: f64,
+}
+
+/// A unit: name, SI base-unit exponents (kg, m, s, rad) and factor.
+pub struct UnitDef {
+    pub name: &'static str,
+    pub kg: i32,
+    pub m: i32,
+    pub s: i32,
+    pub rad: i32,
+    pub factor: f64,
+}
+
+/// Every unit a table may use.
+pub const UNITS: &[UnitDef] = &[
+    UnitDef { name: "s", kg: 0, m: 0, s: 1, rad: 0, factor: 1.0 },
+    UnitDef { name: "m", kg: 0, m: 1, s: 0, rad: 0, factor: 1.0 },
+    UnitDef { name: "m/s", kg: 0, m: 1, s: -1, rad: 0, factor: 1.0 },
+    UnitDef { name: "m/s2", kg: 0, m: 1, s: -2, rad: 0, factor: 1.0 },
+    UnitDef { name: "kg", kg: 1, m: 0, s: 0, rad: 0, factor: 1.0 },
+    UnitDef { name: "kg/m3", kg: 1, m: -3, s: 0, rad: 0, factor: 1.0 },
+    UnitDef { name: "N", kg: 1, m: 1, s: -2, rad: 0, factor: 1.0 },
+    UnitDef { name: "N.m", kg: 1, m: 2, s: -2, rad: 0, factor: 1.0 },
+    UnitDef { name: "J", kg: 1, m: 2, s: -2, rad: 0, factor: 1.0 },
+    UnitDef { name: "Pa", kg: 1, m: -1, s: -2, rad: 0, factor: 1.0 },
+    UnitDef { name: "N/m", kg: 1, m: 0, s: -2, rad: 0, factor: 1.0 },
+    UnitDef { name: "N.s/m", kg: 1, m: 0, s: -1, rad: 0, factor: 1.0 },
+    UnitDef { name: "rad", kg: 0, m: 0, s: 0, rad: 1, factor: 1.0 },
+    UnitDef { name: "deg", kg: 0, m: 0, s: 0, rad: 1, factor: std::f64::consts::PI / 180.0 },
+];
+
+/// The variable table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    pub vars: Vec<Variable>,
+    pub params: Vec<Param>,
+    /// Variable index of each model input / output.
+    pub inputs: Vec<usize>,
+    pub outputs: Vec<usize>,
+    /// The scene is static (solved at `fmi2ExitInitializationMode`).
+    pub is_static: bool,
+    /// DefaultExperiment.
+    pub stop_time: f64,
+    pub step_size: f64,
+}
+
+/// True if `s` is a structured-name identifier segment (`abc`, `E[1]`).
+fn plain_segment(s: &str) -> bool {
+    let (head, idx) = match s.find('[') {
+        Some(p) => (&s[..p], Some(&s[p..])),
+        None => (s, None),
+    };
+    let mut ch = head.chars();
+    let ok_head = matches!(ch.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && ch.all(|c| c.is_ascii_alphanumeric() || c == '_');
+    let ok_idx = match idx {
+        None => true,
+        Some(i) => {
+            i.len() > 2
+                && i.ends_with(']')
+                && i[1..i.len() - 1].split(',').all(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+        }
+    };
+    ok_head && ok_idx && !is_reserved(head)
+}
+
+fn is_reserved(s: &str) -> bool {
+    s == "der"
+}
+
+/// A segment of a structured name: kept if it is an identifier, quoted (`'...'`) otherwise.
+pub fn segment(s: &str) -> String {
+    if plain_segment(s) {
+        return s.to_string();
+    }
+    let mut q = String::from("'");
+    for c in s.chars() {
+        match c {
+            '\'' => q.push_str("\\'"),
+            '\\' => q.push_str("\\\\"),
+            c if (c as u32) < 0x20 => q.push('_'),
+            c => q.push(c),
+        }
+    }
+    if q.len() == 1 {
+        q.push('_');
+    }
+    q.push('\'');
+    q
+}
+
+/// A scene-given name (output or input, dots separate levels) as a structured FMI name.
+pub fn structured(name: &str) -> String {
+    name.split('.').map(segment).collect::<Vec<_>>().join(".")
+}
+
+/// Errors building a table (refer to scene fields).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableError(pub String);
+
+impl std::fmt::Display for TableError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+impl std::error::Error for TableError {}
+
+struct Candidate {
+    name: String,
+    target: ParamTarget,
+    start: f64,
+    ty: VarType,
+    unit: Option<&'static str>,
+    variability: Variability,
+    description: String,
+}
+
+fn real(name: String, ptr: String, start: f64, unit: Option<&'static str>, description: String) -> Candidate {
+    Candidate {
+        name,
+        target: ParamTarget::Json(ptr),
+        start,
+        ty: VarType::Real,
+        unit,
+        variability: Variability::Fixed,
+        description,
+    }
+}
+
+fn integer(name: String, ptr: String, start: usize, description: String) -> Candidate {
+    Candidate {
+        name,
+        target: ParamTarget::Json(ptr),
+        start: start as f64,
+        ty: VarType::Integer,
+        unit: None,
+        variability: Variability::Fixed,
+        description,
+    }
+}
+
+/// JSON pointer escaping of one key.
+fn key(s: &str) -> String {
+    s.replace('~', "~0").replace('/', "~1")
+}
+
+/// Every parameter a scene can expose, in a stable order.
+fn candidates(scene: &Scene) -> Vec<Candidate> {
+    let mut c = Vec::new();
+    for (mname, m) in &scene.materials {
+        let seg = segment(mname);
+        let base = format!("/materials/{}", key(mname));
+        match m {
+            MaterialSpec::Isotropic { e, nu, rho } => {
+                let p = format!("{base}/isotropic");
+                c.push(real(format!("materials.{seg}.E"), format!("{p}/E"), *e, Some("Pa"), format!("Young's modulus of material {mname}")));
+                c.push(real(format!("materials.{seg}.nu"), format!("{p}/nu"), *nu, None, format!("Poisson ratio of material {mname}")));
+                c.push(real(format!("materials.{seg}.rho"), format!("{p}/rho"), *rho, Some("kg/m3"), format!("density of material {mname}")));
+            }
+            MaterialSpec::Orthotropic { e, nu, g, rho } => {
+                let p = format!("{base}/orthotropic");
+                let en = ["Ex", "Ey", "Ez"];
+                let nn = ["nu_xy", "nu_xz", "nu_yz"];
+                let gn = ["G_xy", "G_xz", "G_yz"];
+                for k in 0..3 {
+                    c.push(real(format!("materials.{seg}.E[{}]", k + 1), format!("{p}/E/{k}"), e[k], Some("Pa"), format!("{} of material {mname}", en[k])));
+                }
+                for k in 0..3 {
+                    c.push(real(format!("materials.{seg}.nu[{}]", k + 1), format!("{p}/nu/{k}"), nu[k], None, format!("{} of material {mname}", nn[k])));
+                }
+                for k in 0..3 {
+                    c.push(real(format!("materials.{seg}.G[{}]", k + 1), format!("{p}/G/{k}"), g[k], Some("Pa"), format!("{} of material {mname}", gn[k])));
+                }
+                c.push(real(format!("materials.{seg}.rho"), format!("{p}/rho"), *rho, Some("kg/m3"), format!("density of material {mname}")));
+            }
+        }
+    }
+    for (i, l) in scene.layers.iter().enumerate() {
+        c.push(real(format!("layers[{}].thickness", i + 1), format!("/layers/{i}/thickness"), l.thickness, Some("m"), format!("thickness of layer {}", i + 1)));
+        c.push(real(format!("layers[{}].angle", i + 1), format!("/layers/{i}/angle_deg"), l.angle_deg, Some("deg"), format!("fiber angle of layer {} about the normal", i + 1)));
+    }
+    c.push(real("structural_damping".into(), "/structural_damping".into(), scene.structural_damping, Some("s"), "Kelvin-Voigt structural damping coefficient".into()));
+    for k in 0..3 {
+        c.push(real(format!("gravity[{}]", k + 1), format!("/gravity/{k}"), scene.gravity[k], Some("m/s2"), format!("gravity acceleration, {} component", ["x", "y", "z"][k])));
+    }
+    c.push(Candidate {
+        name: "load_scale".into(),
+        target: ParamTarget::LoadScale,
+        start: 1.0,
+        ty: VarType::Real,
+        unit: None,
+        variability: Variability::Tunable,
+        description: "factor on the scene's own loads (not gravity, not the inputs); tunable".into(),
+    });
+    for (i, m) in scene.point_masses.iter().enumerate() {
+        c.push(real(format!("point_masses[{}].mass", i + 1), format!("/point_masses/{i}/mass"), m.mass, Some("kg"), format!("point mass on each node of set {}", m.set)));
+    }
+    for (i, s) in scene.springs.iter().enumerate() {
+        for k in 0..3 {
+            c.push(real(format!("springs[{}].stiffness[{}]", i + 1, k + 1), format!("/springs/{i}/stiffness/{k}"), s.stiffness[k], Some("N/m"), format!("spring stiffness on set {}, axis {}", s.set, k + 1)));
+        }
+        for k in 0..3 {
+            c.push(real(format!("springs[{}].damping[{}]", i + 1, k + 1), format!("/springs/{i}/damping/{k}"), s.damping[k], Some("N.s/m"), format!("spring damping on set {}, axis {}", s.set, k + 1)));
+        }
+    }
+    match &scene.analysis {
+        AnalysisSpec::Dynamic(d) => {
+            let p = "/analysis/dynamic";
+            let it = &d.integrator;
+            c.push(real("analysis.dt".into(), format!("{p}/dt"), d.dt, Some("s"), "internal (largest) time step of the integrator".into()));
+            c.push(real("analysis.alpha".into(), format!("{p}/integrator/alpha"), it.alpha, None, "HHT alpha in [-1/3, 0]".into()));
+            c.push(real("analysis.reltol".into(), format!("{p}/integrator/reltol"), it.reltol, None, "Newton relative tolerance".into()));
+            c.push(real("analysis.abstol".into(), format!("{p}/integrator/abstol"), it.abstol, None, "Newton absolute tolerance (residual N, acceleration correction m/s2)".into()));
+            c.push(integer("analysis.max_iterations".into(), format!("{p}/integrator/max_iterations"), it.max_iterations, "Newton iterations per step before a cut-back".into()));
+            c.push(real("analysis.min_step".into(), format!("{p}/integrator/min_step"), it.min_step, Some("s"), "smallest step the cut-back may reach".into()));
+        }
+        AnalysisSpec::Static(s) => {
+            let p = "/analysis/static";
+            c.push(integer("analysis.load_steps".into(), format!("{p}/load_steps"), s.load_steps, "number of load increments".into()));
+            c.push(integer("analysis.max_iterations".into(), format!("{p}/max_iterations"), s.max_iterations, "Newton iterations per increment".into()));
+            c.push(real("analysis.tolerance".into(), format!("{p}/tolerance"), s.tolerance, None, "relative residual tolerance".into()));
+            c.push(real("analysis.min_increment".into(), format!("{p}/min_increment"), s.min_increment, None, "smallest load increment of the cut-back".into()));
+        }
+    }
+    c
+}
+
+fn output_unit(q: Quantity) -> Option<&'static str> {
+    match q {
+        Quantity::Position | Quantity::Displacement => Some("m"),
+        Quantity::Velocity => Some("m/s"),
+        Quantity::Gradient => None,
+        Quantity::ReactionForce => Some("N"),
+        Quantity::ReactionMoment => Some("N.m"),
+        Quantity::KineticEnergy | Quantity::StrainEnergy => Some("J"),
+    }
+}
+
+fn input_unit(k: InputKind) -> &'static str {
+    match k {
+        InputKind::Force => "N",
+        InputKind::Moment => "N.m",
+        InputKind::Translation => "m",
+        InputKind::Angle => "rad",
+    }
+}
+
+impl Table {
+    /// Builds the table of a validated scene and its model.
+    pub fn new(scene: &Scene, model: &Model) -> Result<Table, TableError> {
+        let all = candidates(scene);
+        let chosen: Vec<Candidate> = if scene.fmi.parameters.is_empty() {
+            all
+        } else {
+            for (i, sel) in scene.fmi.parameters.iter().enumerate() {
+                let hit = all.iter().any(|c| match sel.strip_suffix('*') {
+                    Some(prefix) => c.name.starts_with(prefix),
+                    None => &c.name == sel,
+                });
+                if !hit {
+                    let names: Vec<&str> = all.iter().map(|c| c.name.as_str()).collect();
+                    return Err(TableError(format!(
+                        "scene field `fmi.parameters.{i}`: '{sel}' selects no parameter of this scene (it has: {})",
+                        names.join(", ")
+                    )));
+                }
+            }
+            all.into_iter()
+                .filter(|c| {
+                    scene.fmi.parameters.iter().any(|sel| match sel.strip_suffix('*') {
+                        Some(prefix) => c.name.starts_with(prefix),
+                        None => &c.name == sel,
+                    })
+                })
+                .collect()
+        };
+        let (is_static, stop_time, step_size) = match &scene.analysis {
+            AnalysisSpec::Dynamic(d) => (false, d.t_end, scene.fmi.step_size.or(d.output_interval).unwrap_or(d.dt)),
+            AnalysisSpec::Static(_) => (true, 1.0, scene.fmi.step_size.unwrap_or(0.1)),
+        };
+        if !(step_size.is_finite() && step_size > 0.0) {
+            return Err(TableError(format!("scene field `fmi.step_size`: value {step_size} must be finite and > 0")));
+        }
+        let mut t = Table { vars: Vec::new(), params: Vec::new(), inputs: Vec::new(), outputs: Vec::new(), is_static, stop_time, step_size };
+        let mut push = |t: &mut Table, v: Variable| -> Result<usize, TableError> {
+            if let Some(o) = t.vars.iter().find(|o| o.name == v.name) {
+                return Err(TableError(format!(
+                    "two FMU variables would be named '{}' ({} and {}): rename the scene's input or output",
+                    v.name,
+                    o.causality.as_str(),
+                    v.causality.as_str()
+                )));
+            }
+            let mut v = v;
+            v.vr = t.vars.len() as u32;
+            t.vars.push(v);
+            Ok(t.vars.len() - 1)
+        };
+        push(
+            &mut t,
+            Variable {
+                name: "time".into(),
+                vr: 0,
+                ty: VarType::Real,
+                causality: Causality::Independent,
+                variability: Variability::Continuous,
+                start: None,
+                unit: Some("s"),
+                description: if is_static { "simulation time (the static solution holds for all times)".into() } else { "simulation time".into() },
+                role: Role::Time,
+            },
+        )?;
+        for c in chosen {
+            if !c.start.is_finite() {
+                return Err(TableError(format!("parameter {} has a non-finite value {}", c.name, c.start)));
+            }
+            let pi = t.params.len();
+            let var = push(
+                &mut t,
+                Variable {
+                    name: c.name,
+                    vr: 0,
+                    ty: c.ty,
+                    causality: Causality::Parameter,
+                    variability: c.variability,
+                    start: Some(c.start),
+                    unit: c.unit,
+                    description: c.description,
+                    role: Role::Param(pi),
+                },
+            )?;
+            t.params.push(Param { var, target: c.target, start: c.start });
+        }
+        for (i, name) in model.inputs.iter().enumerate() {
+            let kind = model.input_kinds[i];
+            let var = push(
+                &mut t,
+                Variable {
+                    name: structured(name),
+                    vr: 0,
+                    ty: VarType::Real,
+                    causality: Causality::Input,
+                    variability: Variability::Continuous,
+                    start: Some(0.0),
+                    unit: Some(input_unit(kind)),
+                    description: match kind {
+                        InputKind::Force => "force added to a nodal load (zero-order hold over each step)".into(),
+                        InputKind::Moment => "moment added to a nodal couple (zero-order hold over each step)".into(),
+                        InputKind::Translation => "translation added to a prescribed motion (linear over each step)".into(),
+                        InputKind::Angle => "angle added to a prescribed rotation (linear over each step)".into(),
+                    },
+                    role: Role::Input(i),
+                },
+            )?;
+            t.inputs.push(var);
+        }
+        for (i, o) in model.outputs.iter().enumerate() {
+            let var = push(
+                &mut t,
+                Variable {
+                    name: structured(&o.name),
+                    vr: 0,
+                    ty: VarType::Real,
+                    causality: Causality::Output,
+                    variability: Variability::Continuous,
+                    start: None,
+                    unit: output_unit(o.quantity),
+                    description: format!("{:?}", o.quantity).to_lowercase(),
+                    role: Role::Output(i),
+                },
+            )?;
+            t.outputs.push(var);
+        }
+        Ok(t)
+    }
+
+    /// The variable with value reference `vr`.
+    pub fn by_vr(&self, vr: u32) -> Option<&Variable> {
+        self.vars.get(vr as usize)
+    }
+
+    /// The variable named `name`.
+    pub fn by_name(&self, name: &str) -> Option<&Variable> {
+        self.vars.iter().find(|v| v.name == name)
+    }
+
+    /// The units the table uses, in `UNITS` order.
+    pub fn used_units(&self) -> Vec<&'static UnitDef> {
+        UNITS.iter().filter(|u| self.vars.iter().any(|v| v.unit == Some(u.name))).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn names() {
+        assert_eq!(structured("tip.x"), "tip.x");
+        assert_eq!(structured("E[1]"), "E[1]");
+        assert_eq!(structured("my load.F z"), "'my load'.'F z'");
+        assert_eq!(structured("it's"), "'it\\'s'");
+        assert_eq!(structured("1a"), "'1a'");
+        assert_eq!(structured("der"), "'der'");
+        assert_eq!(structured("a..b"), "a.'_'.b");
+    }
+}
