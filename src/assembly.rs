@@ -54,10 +54,14 @@ impl std::fmt::Display for AssemblyError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             AssemblyError::Element { element, error } => {
-                write!(f, "element {element}: {}", match error {
-                    KernelError::NonFinite => "non-finite internal force (the state diverged)",
-                    KernelError::EasSingular => "EAS block not positive definite",
-                })
+                write!(
+                    f,
+                    "element {element}: {}",
+                    match error {
+                        KernelError::NonFinite => "non-finite internal force (the state diverged)",
+                        KernelError::EasSingular => "EAS block not positive definite",
+                    }
+                )
             }
             AssemblyError::NonFinite => write!(f, "non-finite external force"),
         }

@@ -67,11 +67,9 @@ impl Material {
         let [ex, ey, ez] = self.e;
         let [nxy, nxz, nyz] = self.nu;
         let delta = self.delta();
-        let pair_ok = 1.0 - nxy * nxy * ey / ex > 0.0
-            && 1.0 - nxz * nxz * ez / ex > 0.0
-            && 1.0 - nyz * nyz * ez / ey > 0.0;
-        if !(delta.is_finite() && delta > 1e-12) || !pair_ok || self.nu.iter().any(|v| !v.is_finite())
-        {
+        let pair_ok =
+            1.0 - nxy * nxy * ey / ex > 0.0 && 1.0 - nxz * nxz * ez / ex > 0.0 && 1.0 - nyz * nyz * ez / ey > 0.0;
+        if !(delta.is_finite() && delta > 1e-12) || !pair_ok || self.nu.iter().any(|v| !v.is_finite()) {
             return Err(MaterialError::NotPositiveDefinite { delta });
         }
         Ok(())
@@ -80,8 +78,7 @@ impl Material {
     fn delta(&self) -> f64 {
         let [ex, ey, ez] = self.e;
         let [nxy, nxz, nyz] = self.nu;
-        1.0 - nxy * nxy * ey / ex - nxz * nxz * ez / ex - nyz * nyz * ez / ey
-            - 2.0 * nxy * nxz * nyz * ez / ex
+        1.0 - nxy * nxy * ey / ex - nxz * nxz * ez / ex - nyz * nyz * ez / ey - 2.0 * nxy * nxz * nyz * ez / ex
     }
 
     /// The 6x6 elasticity matrix (Pa) in the fiber frame, order `[xx, yy, xy, zz, xz, yz]`.

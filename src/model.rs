@@ -184,9 +184,7 @@ fn resolve_set(mesh: &Mesh, name: &str, spec: &NodeSetSpec) -> Result<Vec<usize>
 fn build_mesh(spec: &MeshSpec) -> Mesh {
     match spec {
         MeshSpec::Plate(p) => Mesh::plate(p.origin, p.x_axis, p.y_axis, p.length_x, p.length_y, p.nx, p.ny),
-        MeshSpec::CylinderPanel(c) => {
-            Mesh::cylinder_panel(c.radius, c.angle_deg.to_radians(), c.length, c.nx, c.ny)
-        }
+        MeshSpec::CylinderPanel(c) => Mesh::cylinder_panel(c.radius, c.angle_deg.to_radians(), c.length, c.nx, c.ny),
         MeshSpec::Explicit(m) => Mesh {
             positions: m.nodes.iter().map(|n| n.position).collect(),
             gradients: m.nodes.iter().map(|n| n.gradient).collect(),
@@ -269,26 +267,30 @@ impl Model {
         let ndof = 6 * nn;
         let mut inputs: Vec<String> = Vec::new();
         let mut input_kinds: Vec<InputKind> = Vec::new();
-        let mut input_index = |name: &Option<String>, kind: InputKind, path: &str| -> Result<Option<usize>, SceneError> {
-            match name {
-                None => Ok(None),
-                Some(n) => match inputs.iter().position(|x| x == n) {
-                    Some(i) if input_kinds[i] == kind => Ok(Some(i)),
-                    Some(i) => Err(SceneError::new(
-                        path,
-                        format!("input '{n}' already drives a {:?}; an input drives one kind of quantity", input_kinds[i]),
-                    )),
-                    None => {
-                        if n.trim().is_empty() {
-                            return Err(SceneError::new(path, "an empty input name is not allowed"));
+        let mut input_index =
+            |name: &Option<String>, kind: InputKind, path: &str| -> Result<Option<usize>, SceneError> {
+                match name {
+                    None => Ok(None),
+                    Some(n) => match inputs.iter().position(|x| x == n) {
+                        Some(i) if input_kinds[i] == kind => Ok(Some(i)),
+                        Some(i) => Err(SceneError::new(
+                            path,
+                            format!(
+                                "input '{n}' already drives a {:?}; an input drives one kind of quantity",
+                                input_kinds[i]
+                            ),
+                        )),
+                        None => {
+                            if n.trim().is_empty() {
+                                return Err(SceneError::new(path, "an empty input name is not allowed"));
+                            }
+                            inputs.push(n.clone());
+                            input_kinds.push(kind);
+                            Ok(Some(inputs.len() - 1))
                         }
-                        inputs.push(n.clone());
-                        input_kinds.push(kind);
-                        Ok(Some(inputs.len() - 1))
-                    }
-                },
-            }
-        };
+                    },
+                }
+            };
         let mut dofs = vec![Dof::Free(0); ndof];
         let mut constraints = Vec::new();
         for (i, c) in scene.constraints.iter().enumerate() {
@@ -469,7 +471,12 @@ impl Model {
         let mut springs = Vec::new();
         for s in &scene.springs {
             for &n in &node_sets[&s.set] {
-                springs.push(Spring { node: n, k: s.stiffness, c: s.damping, anchor: s.anchor.unwrap_or(mesh.positions[n]) });
+                springs.push(Spring {
+                    node: n,
+                    k: s.stiffness,
+                    c: s.damping,
+                    anchor: s.anchor.unwrap_or(mesh.positions[n]),
+                });
             }
         }
         let mut outputs = Vec::new();
@@ -493,7 +500,12 @@ impl Model {
                 }
                 _ => 0,
             };
-            outputs.push(Output { name: o.name.clone(), quantity: o.quantity, target, component: component(&o.component) });
+            outputs.push(Output {
+                name: o.name.clone(),
+                quantity: o.quantity,
+                target,
+                component: component(&o.component),
+            });
         }
         let analysis = match &scene.analysis {
             AnalysisSpec::Dynamic(d) => Analysis::Dynamic(d.clone()),

@@ -259,10 +259,9 @@ fn scene_iso() -> Scene {
 
 #[test]
 fn pressure_on_flat_plate_totals_p_times_area() {
-    let mut v: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(root().join("fmu/scenes/iso_plate_static.json")).unwrap(),
-    )
-    .unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("fmu/scenes/iso_plate_static.json")).unwrap())
+            .unwrap();
     v["loads"] = json!([{ "pressure": { "pressure": 7.0 } }]);
     let model = Model::new(&Scene::from_value(v).unwrap()).unwrap();
     let mut asm = Assembly::new(&model);

@@ -88,7 +88,12 @@ fn cmd_run(args: &[String]) -> ExitCode {
     }
     let st = &sim.stats;
     println!("scene        {}", scene_path.display());
-    println!("model        {} nodes, {} elements, {} unknowns", sim.model.mesh.num_nodes(), sim.model.elements.len(), sim.model.free.len());
+    println!(
+        "model        {} nodes, {} elements, {} unknowns",
+        sim.model.mesh.num_nodes(),
+        sim.model.elements.len(),
+        sim.model.free.len()
+    );
     println!("steps        {} ({} cut-backs)", st.steps, st.cutbacks);
     println!(
         "newton       {} iterations ({:.2} per step), {} factorizations",

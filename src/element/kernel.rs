@@ -50,14 +50,7 @@ pub enum KernelError {
 }
 
 /// Parametric B-matrix (6 x 24) of field `q` at a point: row c holds d eps_c / d q.
-fn b_matrix(
-    q: &[V3; 8],
-    pt: &PointRef,
-    r: &[V3; 3],
-    fr: &Frames,
-    er: &ElementRef,
-    b: &mut [[f64; 24]; 6],
-) {
+fn b_matrix(q: &[V3; 8], pt: &PointRef, r: &[V3; 3], fr: &Frames, er: &ElementRef, b: &mut [[f64; 24]; 6]) {
     let s = &pt.s;
     for j in 0..8 {
         for d in 0..3 {

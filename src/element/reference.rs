@@ -185,9 +185,7 @@ pub(crate) fn strain(
     if ans {
         let sv = values(xi, eta);
         let h2 = 0.125 * c * c;
-        e[3] = (0..4)
-            .map(|k| sv[k] * h2 * dprod(&q0[2 * k + 1], &u[2 * k + 1], &q0[2 * k + 1], &u[2 * k + 1]))
-            .sum();
+        e[3] = (0..4).map(|k| sv[k] * h2 * dprod(&q0[2 * k + 1], &u[2 * k + 1], &q0[2 * k + 1], &u[2 * k + 1])).sum();
         let w = ans_weights(xi, eta);
         let g = |p: usize, m: usize| dprod(&f0.rs[p][m], &fu.rs[p][m], &f0.rs[p][2], &fu.rs[p][2]);
         e[4] = w[0] * g(0, 0) + w[1] * g(1, 0);
@@ -237,12 +235,7 @@ fn fiber_frame(j: &M3, theta: f64) -> [V3; 3] {
 
 impl ElementRef {
     /// Builds the reference data from the nodal vectors `q0` (positions and gradients).
-    pub fn new(
-        q0: &[V3; 8],
-        section: &Section,
-        quad: Quadrature,
-        remedies: Remedies,
-    ) -> Result<Self, GeometryError> {
+    pub fn new(q0: &[V3; 8], section: &Section, quad: Quadrature, remedies: Remedies) -> Result<Self, GeometryError> {
         let c = section.thickness();
         let zr = section.zeta_ranges();
         let (gp, gw) = gauss(quad.in_plane.clamp(1, 5));
@@ -263,12 +256,8 @@ impl ElementRef {
             // with this layer's ply angle.
             let (jc, _) = jacobian(q0, 0.0, 0.0, 0.0, c);
             let detc = det3_cols(&jc);
-            let gcc = inv3_cols(&jc).ok_or(GeometryError::NonPositiveJacobian {
-                xi: 0.0,
-                eta: 0.0,
-                zeta: 0.0,
-                det: detc,
-            })?;
+            let gcc =
+                inv3_cols(&jc).ok_or(GeometryError::NonPositiveJacobian { xi: 0.0, eta: 0.0, zeta: 0.0, det: detc })?;
             let t0 = strain_transform(&gcc, &fiber_frame(&jc, layer.angle));
             for (iz, zl) in tp.iter().enumerate() {
                 let zeta = zmid + zhalf * zl;

@@ -37,11 +37,7 @@ fn deformed(q0: &[V3; 8]) -> [V3; 8] {
     let mut q = *q0;
     let rot = rotation_axis_angle(&[0.3, -0.5, 0.8], 0.7);
     for j in 0..8 {
-        let p = [
-            0.011 * (j as f64 + 1.0).sin(),
-            0.007 * (2.0 * j as f64).cos(),
-            0.013 * (0.5 * j as f64).sin(),
-        ];
+        let p = [0.011 * (j as f64 + 1.0).sin(), 0.007 * (2.0 * j as f64).cos(), 0.013 * (0.5 * j as f64).sin()];
         let v = add(&q0[j], &p);
         q[j] = if j % 2 == 0 { add(&matvec(&rot, &v), &[0.1, -0.2, 0.3]) } else { matvec(&rot, &v) };
     }

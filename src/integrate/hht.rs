@@ -85,13 +85,8 @@ impl Simulation {
             // motion inputs move linearly across the advance() interval
             let (ta, span) = self.hold;
             let f = if span > 0.0 { ((t1 - ta) / span).clamp(0.0, 1.0) } else { 1.0 };
-            let held: Vec<f64> = self
-                .state
-                .inputs_prev
-                .iter()
-                .zip(&self.state.inputs)
-                .map(|(a, b)| a + f * (b - a))
-                .collect();
+            let held: Vec<f64> =
+                self.state.inputs_prev.iter().zip(&self.state.inputs).map(|(a, b)| a + f * (b - a)).collect();
             for k in 0..self.model.constraints.len() {
                 self.model.apply_motion(k, t1, &held, &mut self.x1);
             }
@@ -189,7 +184,9 @@ impl Simulation {
         // Final state from the converged accelerations.
         for g in 0..ndof {
             if matches!(self.model.dofs[g], Dof::Free(_)) {
-                self.x1[g] = self.state.x[g] + h * self.state.v[g] + h * h * ((0.5 - beta) * self.state.a[g] + beta * self.a1[g]);
+                self.x1[g] = self.state.x[g]
+                    + h * self.state.v[g]
+                    + h * h * ((0.5 - beta) * self.state.a[g] + beta * self.a1[g]);
             }
             if !matches!(self.model.dofs[g], Dof::Fixed) {
                 self.v1[g] = self.state.v[g] + h * ((1.0 - gamma) * self.state.a[g] + gamma * self.a1[g]);
@@ -212,11 +209,8 @@ impl Simulation {
             self.asm.mass_times(&self.model, &self.state.a, &mut self.ma);
             for g in 0..ndof {
                 self.state.prev_force[g] = self.fi[g] - self.fe[g];
-                self.state.reactions[g] = if matches!(self.model.dofs[g], Dof::Free(_)) {
-                    0.0
-                } else {
-                    self.ma[g] + self.fi[g] - self.fe[g]
-                };
+                self.state.reactions[g] =
+                    if matches!(self.model.dofs[g], Dof::Free(_)) { 0.0 } else { self.ma[g] + self.fi[g] - self.fe[g] };
             }
         }
         Ok(())

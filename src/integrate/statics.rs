@@ -127,7 +127,9 @@ impl Simulation {
             }
             tiny_step = dmax <= 1e-13 * length;
             if dmax > 10.0 * length {
-                return Err(AttemptError::Diverged(format!("Newton correction {dmax:.3e} m exceeds 10x the model size")));
+                return Err(AttemptError::Diverged(format!(
+                    "Newton correction {dmax:.3e} m exceeds 10x the model size"
+                )));
             }
         }
         Err(AttemptError::Diverged(format!(

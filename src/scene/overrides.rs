@@ -30,9 +30,8 @@ pub fn apply_override(doc: &mut Value, spec: &str) -> Result<(), SceneError> {
                 map.entry(seg.to_string()).or_insert_with(|| Value::Object(Default::default()))
             }
             Value::Array(arr) => {
-                let idx: usize = seg
-                    .parse()
-                    .map_err(|_| SceneError::new(&here, format!("'{seg}' is not an array index")))?;
+                let idx: usize =
+                    seg.parse().map_err(|_| SceneError::new(&here, format!("'{seg}' is not an array index")))?;
                 let len = arr.len();
                 let slot = arr
                     .get_mut(idx)

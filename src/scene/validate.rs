@@ -311,7 +311,10 @@ impl Scene {
                 return Err(SceneError::new(&format!("{p}.name"), "an empty output name is not allowed"));
             }
             if onames.contains(&o.name.as_str()) || o.name == "time" {
-                return Err(SceneError::new(&format!("{p}.name"), format!("output name '{}' is used twice or reserved", o.name)));
+                return Err(SceneError::new(
+                    &format!("{p}.name"),
+                    format!("output name '{}' is used twice or reserved", o.name),
+                ));
             }
             onames.push(&o.name);
             let vector = !matches!(o.quantity, Quantity::KineticEnergy | Quantity::StrainEnergy);
