@@ -150,6 +150,8 @@ impl Assembly {
             }
         }
         let max_pts = model.elements.iter().map(|e| e.points.len()).max().unwrap_or(0);
+        let mut ws = Workspace::new(max_pts);
+        ws.want_energy = model.outputs.iter().any(|o| o.quantity == crate::scene::Quantity::StrainEnergy);
         let nnz = row_idx.len();
         Assembly {
             n,
@@ -160,7 +162,7 @@ impl Assembly {
             scatter,
             mass_vals,
             vals: vec![0.0; nnz],
-            ws: Workspace::new(max_pts),
+            ws,
             out: Box::default(),
             elem_dofs,
             symmetric: true,

@@ -21,3 +21,4 @@ pub use simulation::{Simulation, SolveError, State, Stats};
 pub mod fmi;
 pub mod package;
 pub mod run;
+pub mod bench;

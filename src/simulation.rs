@@ -46,6 +46,10 @@ pub struct Stats {
     pub element_evaluations: usize,
     /// Newton residual norms of the last solve (for logs and convergence checks).
     pub last_residuals: Vec<f64>,
+    /// Wall time (s) in element/force evaluation and assembly, numeric factorization, solves.
+    pub time_assembly: f64,
+    pub time_factor: f64,
+    pub time_solve: f64,
 }
 
 /// Why a solve failed.
@@ -106,6 +110,8 @@ pub struct Simulation {
     pub(crate) needs_final_eval: bool,
     /// Start time and length of the current `advance` (for input interpolation).
     pub(crate) hold: (f64, f64),
+    /// Step size the current factorization was built for (Jacobian reuse); None: stale.
+    pub(crate) jac_h: Option<f64>,
     // scratch (all-coordinate vectors unless noted)
     pub(crate) fi: Vec<f64>,
     pub(crate) fe: Vec<f64>,
@@ -166,6 +172,7 @@ impl Simulation {
             statics,
             needs_final_eval,
             hold: (0.0, 0.0),
+            jac_h: None,
             fi: vec![0.0; ndof],
             fe: vec![0.0; ndof],
             ma: vec![0.0; ndof],

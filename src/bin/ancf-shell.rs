@@ -7,12 +7,16 @@ use std::process::ExitCode;
 
 const USAGE: &str = "usage:
   ancf-shell run SCENE.json [--out FILE.csv] [--set path.to.field=value ...] [--quiet]
-      Runs the scene; writes a CSV (time,<outputs>) and prints a summary.";
+      Runs the scene; writes a CSV (time,<outputs>) and prints a summary.
+  ancf-shell package SCENE.json --out FILE.fmu [--lib libancf_shell.so]
+      Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("run") => cmd_run(&args[1..]),
+        Some("package") => ancf_shell::package::cli(&args[1..]),
+        Some("bench") => cmd_bench(&args[1..]),
         Some("-h") | Some("--help") | Some("help") => {
             println!("{USAGE}");
             ExitCode::SUCCESS
@@ -101,7 +105,10 @@ fn cmd_run(args: &[String]) -> ExitCode {
         st.newton_iterations as f64 / st.steps.max(1) as f64,
         st.factorizations
     );
-    println!("wall time    {:.3} s", res.wall_seconds);
+    println!(
+        "wall time    {:.3} s (elements and assembly {:.3} s, factorization {:.3} s, solves {:.3} s)",
+        res.wall_seconds, st.time_assembly, st.time_factor, st.time_solve
+    );
     if let Some((t, v)) = res.rows.last() {
         println!("final        t = {t}");
         for (n, x) in res.names.iter().zip(v) {
@@ -117,4 +124,27 @@ fn cmd_run(args: &[String]) -> ExitCode {
 fn fail(msg: &str) -> ExitCode {
     eprintln!("ancf-shell: {msg}");
     ExitCode::FAILURE
+}
+
+fn cmd_bench(args: &[String]) -> ExitCode {
+    use ancf_shell::bench::*;
+    let what = args.first().map(String::as_str).unwrap_or("kernels");
+    println!("cpu: {}", cpu_name());
+    match what {
+        "kernels" => {
+            println!("| layers | damping | force (us/element) | force + tangent (us/element) |");
+            println!("|---|---|---|---|");
+            for layers in [1, 2] {
+                for damping in [0.0, 0.05] {
+                    let (f, k) = kernel_timing(layers, damping, 20000, 7);
+                    println!(
+                        "| {layers} | {damping} | {:.2} (min {:.2}, max {:.2}) | {:.2} (min {:.2}, max {:.2}) |",
+                        f.0, f.1, f.2, k.0, k.1, k.2
+                    );
+                }
+            }
+        }
+        other => return fail(&format!("unknown benchmark '{other}' (kernels)")),
+    }
+    ExitCode::SUCCESS
 }

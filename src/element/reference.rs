@@ -75,6 +75,8 @@ pub struct ElementRef {
     pub q0: [V3; 8],
     /// Reference derivatives at the ANS sampling points.
     pub frames0: Frames,
+    /// Inverse of each layer's EAS block sum_p w G^T C G (constant: reference quantities only).
+    pub eas_inv: Vec<[[f64; 5]; 5]>,
     /// Consistent mass in Kronecker form: M = mass8 (x) I3 (kg).
     pub mass8: [[f64; 8]; 8],
     /// Generalized weight: gravity force = weight8[j] * g on nodal vector j (kg).
@@ -89,6 +91,8 @@ pub struct ElementRef {
 pub enum GeometryError {
     /// det J0 <= 0 somewhere (inverted, degenerate or zero-area element).
     NonPositiveJacobian { xi: f64, eta: f64, zeta: f64, det: f64 },
+    /// The EAS block is not positive definite (degenerate geometry or material).
+    EasSingular,
 }
 
 impl std::fmt::Display for GeometryError {
@@ -99,6 +103,7 @@ impl std::fmt::Display for GeometryError {
                 "det J0 = {det:.3e} <= 0 at (xi, eta, zeta) = ({xi:.3}, {eta:.3}, {zeta:.3}): the \
                  element is inverted, degenerate or its nodes are not counter-clockwise about D"
             ),
+            GeometryError::EasSingular => write!(f, "the EAS block of the element is singular (degenerate element)"),
         }
     }
 }
@@ -131,11 +136,9 @@ impl Frames {
 pub fn combine(s: &[f64; 8], q: &[V3; 8]) -> V3 {
     let mut r = [0.0; 3];
     for j in 0..8 {
-        if s[j] != 0.0 {
-            r[0] += s[j] * q[j][0];
-            r[1] += s[j] * q[j][1];
-            r[2] += s[j] * q[j][2];
-        }
+        r[0] += s[j] * q[j][0];
+        r[1] += s[j] * q[j][1];
+        r[2] += s[j] * q[j][2];
     }
     r
 }
@@ -333,6 +336,31 @@ impl ElementRef {
                 }
             }
         }
+        // EAS blocks per layer and their inverses.
+        let npl = gp.len() * gp.len() * tp.len();
+        let mut eas_inv = Vec::with_capacity(section.layers.len());
+        for l in 0..section.layers.len() {
+            let mut kaa = [[0.0; 5]; 5];
+            for pt in &points[l * npl..(l + 1) * npl] {
+                for a in 0..5 {
+                    for b in 0..5 {
+                        kaa[a][b] += pt.w * pt.gcg[a][b];
+                    }
+                }
+            }
+            let mut inv = [[0.0; 5]; 5];
+            for col in 0..5 {
+                let mut e = [0.0; 5];
+                e[col] = 1.0;
+                if !cholesky_solve(&kaa, &mut e) {
+                    return Err(GeometryError::EasSingular);
+                }
+                for row in 0..5 {
+                    inv[row][col] = e[row];
+                }
+            }
+            eas_inv.push(inv);
+        }
         // Consistent mass and gravity weights with a rule exact for the polynomial degree.
         let (mp, mw) = gauss(3);
         let mut mass8 = [[0.0; 8]; 8];
@@ -370,6 +398,7 @@ impl ElementRef {
             damping: section.damping,
             ans_s,
             remedies,
+            eas_inv,
             q0: *q0,
             frames0,
             mass8,

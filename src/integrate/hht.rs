@@ -38,7 +38,14 @@ impl Simulation {
             }
             loop {
                 let backup = self.state.clone();
-                match self.try_step(h) {
+                let mut result = self.try_step(h);
+                if result.is_err() && self.integrator.jacobian == JacobianUpdate::Reuse && self.jac_h.is_some() {
+                    // the kept matrix may be too old: retry once with a fresh one
+                    self.state = backup.clone();
+                    self.jac_h = None;
+                    result = self.try_step(h);
+                }
+                match result {
                     Ok(()) => {
                         self.stats.steps += 1;
                         successes += 1;
@@ -52,6 +59,7 @@ impl Simulation {
                     }
                     Err(e) => {
                         self.state = backup;
+                        self.jac_h = None;
                         self.stats.cutbacks += 1;
                         successes = 0;
                         h *= 0.5;
@@ -105,6 +113,8 @@ impl Simulation {
         let ck = (1.0 + alpha) * beta * h * h;
         let cd = (1.0 + alpha) * gamma * h;
         let every = self.integrator.jacobian == JacobianUpdate::EveryIteration;
+        let reuse = self.integrator.jacobian == JacobianUpdate::Reuse;
+        let have_matrix = reuse && self.jac_h == Some(h);
         let symmetric_only = self.integrator.tangent == TangentKind::Symmetric;
         let maxit = self.integrator.max_iterations;
         self.stats.last_residuals.clear();
@@ -121,7 +131,8 @@ impl Simulation {
                     self.v1[g] = 0.0;
                 }
             }
-            let need_jac = it == 0 || every;
+            let need_jac = (it == 0 && !have_matrix) || every;
+            let t_as = std::time::Instant::now();
             let e = self
                 .asm
                 .internal(&self.model, &self.x1, &self.v1, ck, cd, need_jac, &mut self.state.eas, &mut self.fi)
@@ -132,6 +143,7 @@ impl Simulation {
                 .external(&self.model, t1, &self.x1, &self.state.inputs, 1.0, ck, need_jac, &mut self.fe)
                 .map_err(AttemptError::Assembly)?;
             self.asm.mass_times(&self.model, &self.a1, &mut self.ma);
+            self.stats.time_assembly += t_as.elapsed().as_secs_f64();
             let mut rn = 0.0;
             for (i, &g) in self.model.free.iter().enumerate() {
                 let r = self.ma[g] + (1.0 + alpha) * (self.fi[g] - self.fe[g]) - alpha * self.state.prev_force[g];
@@ -150,10 +162,16 @@ impl Simulation {
                 if symmetric_only && !self.asm.symmetric {
                     self.asm.symmetrize();
                 }
+                let t_f = std::time::Instant::now();
                 self.lin.factorize(&self.asm.vals, self.asm.symmetric).map_err(AttemptError::Linear)?;
+                self.stats.time_factor += t_f.elapsed().as_secs_f64();
                 self.stats.factorizations += 1;
+                self.jac_h = Some(h);
             }
-            if !self.lin.solve(&mut self.rhs) {
+            let t_s = std::time::Instant::now();
+            let solved = self.lin.solve(&mut self.rhs);
+            self.stats.time_solve += t_s.elapsed().as_secs_f64();
+            if !solved {
                 return Err(AttemptError::Diverged("linear solve gave non-finite values".into()));
             }
             self.stats.newton_iterations += 1;
@@ -174,6 +192,9 @@ impl Simulation {
                 converged = true;
                 break;
             }
+        }
+        if reuse && self.stats.last_residuals.len() > self.integrator.reuse_iterations {
+            self.jac_h = None;
         }
         if !converged {
             return Err(AttemptError::Diverged(format!(

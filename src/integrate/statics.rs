@@ -30,7 +30,9 @@ impl Simulation {
         let mut lambda = 0.0;
         self.state.t = 0.0;
         while lambda < 1.0 - 1e-14 {
-            let l1 = (lambda + inc).min(1.0);
+            let mut l1 = (lambda + inc).min(1.0);
+            // keep load factors on a clean grid (0.6, not 0.6000000000000001)
+            l1 = (l1 * 1e12).round() / 1e12;
             let backup = self.state.clone();
             match self.static_increment(l1, spec.max_iterations, spec.tolerance) {
                 Ok((iterations, residuals)) => {
@@ -79,6 +81,7 @@ impl Simulation {
         // residual has then reached its floating-point floor
         let mut tiny_step = false;
         for it in 0..=maxit {
+            let t_as = std::time::Instant::now();
             let e = self
                 .asm
                 .internal(&self.model, &self.state.x, &zero_v, 1.0, 0.0, true, &mut self.state.eas, &mut self.fi)
@@ -88,6 +91,7 @@ impl Simulation {
             self.asm
                 .external(&self.model, time, &self.state.x, &self.state.inputs, lambda, 1.0, true, &mut self.fe)
                 .map_err(AttemptError::Assembly)?;
+            self.stats.time_assembly += t_as.elapsed().as_secs_f64();
             let mut rn = 0.0;
             for (i, &g) in self.model.free.iter().enumerate() {
                 let r = self.fi[g] - self.fe[g];
@@ -112,9 +116,14 @@ impl Simulation {
             if it == maxit {
                 break;
             }
+            let t_f = std::time::Instant::now();
             self.lin.factorize(&self.asm.vals, self.asm.symmetric).map_err(AttemptError::Linear)?;
+            self.stats.time_factor += t_f.elapsed().as_secs_f64();
             self.stats.factorizations += 1;
-            if !self.lin.solve(&mut self.rhs) {
+            let t_s = std::time::Instant::now();
+            let solved = self.lin.solve(&mut self.rhs);
+            self.stats.time_solve += t_s.elapsed().as_secs_f64();
+            if !solved {
                 return Err(AttemptError::Diverged(
                     "the tangent is singular: is rigid-body motion left unconstrained?".into(),
                 ));

@@ -384,6 +384,10 @@ pub enum JacobianUpdate {
     EveryIteration,
     /// Modified Newton: once per step (Chrono's HHT).
     OncePerStep,
+    /// Modified Newton across steps: the factorized matrix is kept until the step size
+    /// changes, a step needs more than `reuse_iterations` iterations, or Newton fails with it
+    /// (then the step is retried with a fresh matrix before any cut-back).
+    Reuse,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, Copy)]
@@ -426,6 +430,13 @@ pub struct IntegratorSpec {
     /// Smallest step the cut-back may reach (s).
     #[serde(default = "def_min_step")]
     pub min_step: f64,
+    /// With `jacobian: reuse`: refresh the matrix after a step that took more iterations.
+    #[serde(default = "def_reuse_its")]
+    pub reuse_iterations: usize,
+}
+
+fn def_reuse_its() -> usize {
+    4
 }
 
 fn def_alpha() -> f64 {
@@ -464,6 +475,7 @@ impl Default for IntegratorSpec {
             initial_acceleration: def_a0(),
             tangent: def_tangent(),
             min_step: def_min_step(),
+            reuse_iterations: def_reuse_its(),
         }
     }
 }
