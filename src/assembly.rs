@@ -9,6 +9,96 @@ use crate::model::{Dof, Load, Model};
 /// Marks a matrix entry that belongs to a constrained coordinate.
 const SKIP: u32 = u32::MAX;
 
+/// Below this many elements per thread, threads cost more than they save.
+const PARALLEL_MIN_ELEMENTS: usize = 128;
+
+/// Per-thread buffers of the parallel element loop (kept between calls).
+struct ThreadBuffers {
+    ws: Workspace,
+    out: Box<ElementOutput>,
+    f: Vec<f64>,
+    vals: Vec<f64>,
+}
+
+impl ThreadBuffers {
+    fn new(max_points: usize, want_energy: bool, ndof: usize, nnz: usize) -> Self {
+        let mut ws = Workspace::new(max_points);
+        ws.want_energy = want_energy;
+        ThreadBuffers { ws, out: Box::default(), f: vec![0.0; ndof], vals: vec![0.0; nnz] }
+    }
+}
+
+/// The element loop over a range: evaluate, add forces into `f`, matrices into `vals`.
+struct ElementJob<'a> {
+    model: &'a Model,
+    elem_dofs: &'a [[usize; 24]],
+    scatter: &'a [u32],
+    x: &'a [f64],
+    v: &'a [f64],
+    ck: f64,
+    cd: f64,
+    want_h: bool,
+}
+
+impl ElementJob<'_> {
+    /// `eas` holds the EAS slots of exactly the elements in `range`.
+    fn run(
+        &self,
+        range: std::ops::Range<usize>,
+        eas: &mut [[f64; 5]],
+        ws: &mut Workspace,
+        out: &mut ElementOutput,
+        f: &mut [f64],
+        vals: &mut [f64],
+    ) -> Result<f64, AssemblyError> {
+        let nl = self.model.section.layers.len();
+        let start = range.start;
+        let mut energy = 0.0;
+        for e in range {
+            let g = &self.elem_dofs[e];
+            let mut q = [[0.0; 3]; 8];
+            let mut qd = [[0.0; 3]; 8];
+            for j in 0..8 {
+                for d in 0..3 {
+                    q[j][d] = self.x[g[3 * j + d]];
+                    qd[j][d] = self.v[g[3 * j + d]];
+                }
+            }
+            let slot = (e - start) * nl;
+            evaluate(
+                &self.model.elements[e],
+                &q,
+                &qd,
+                self.ck,
+                self.cd,
+                self.want_h,
+                ws,
+                &mut eas[slot..slot + nl],
+                out,
+            )
+            .map_err(|error| AssemblyError::Element { element: e, error })?;
+            energy += out.energy;
+            for a in 0..24 {
+                f[g[a]] += out.f[a];
+            }
+            if self.want_h {
+                let map = &self.scatter[e * 576..(e + 1) * 576];
+                for a in 0..24 {
+                    let row = &out.h[a];
+                    let m = &map[a * 24..a * 24 + 24];
+                    for b in 0..24 {
+                        let k = m[b];
+                        if k != SKIP {
+                            vals[k as usize] += row[b];
+                        }
+                    }
+                }
+            }
+        }
+        Ok(energy)
+    }
+}
+
 /// Assembly data and workspaces for one model.
 pub struct Assembly {
     /// Number of free coordinates.
@@ -32,6 +122,10 @@ pub struct Assembly {
     pub elem_dofs: Vec<[usize; 24]>,
     /// True when the last assembled matrix is symmetric by construction.
     pub symmetric: bool,
+    /// Threads for the element loop (1: serial). Used only on meshes large enough to pay.
+    pub threads: usize,
+    ws_points: usize,
+    pool: Vec<ThreadBuffers>,
 }
 
 /// Global coordinate of local column `col` of element nodes `nodes`.
@@ -166,6 +260,9 @@ impl Assembly {
             out: Box::default(),
             elem_dofs,
             symmetric: true,
+            threads: model.threads,
+            ws_points: max_pts,
+            pool: Vec::new(),
         }
     }
 
@@ -191,43 +288,56 @@ impl Assembly {
             self.symmetric = model.section.damping == 0.0;
         }
         let nl = model.section.layers.len();
-        let mut energy = 0.0;
-        for e in 0..model.elements.len() {
-            let g = &self.elem_dofs[e];
-            let mut q = [[0.0; 3]; 8];
-            let mut qd = [[0.0; 3]; 8];
-            for j in 0..8 {
-                for d in 0..3 {
-                    q[j][d] = x[g[3 * j + d]];
-                    qd[j][d] = v[g[3 * j + d]];
-                }
+        let nel = model.elements.len();
+        let threads = self.threads.clamp(1, 64).min(nel.div_ceil(PARALLEL_MIN_ELEMENTS).max(1));
+        let mut energy;
+        if threads <= 1 {
+            let job = ElementJob { model, elem_dofs: &self.elem_dofs, scatter: &self.scatter, x, v, ck, cd, want_h };
+            energy = job.run(0..nel, eas, &mut self.ws, &mut self.out, f, &mut self.vals)?;
+        } else {
+            // Contiguous element chunks, one per thread; each thread owns a force vector and
+            // a matrix-value buffer, summed afterwards. Threads live only inside this call.
+            while self.pool.len() < threads - 1 {
+                let max_pts = self.ws_points;
+                self.pool.push(ThreadBuffers::new(max_pts, self.ws.want_energy, f.len(), self.vals.len()));
             }
-            evaluate(
-                &model.elements[e],
-                &q,
-                &qd,
-                ck,
-                cd,
-                want_h,
-                &mut self.ws,
-                &mut eas[e * nl..(e + 1) * nl],
-                &mut self.out,
-            )
-            .map_err(|error| AssemblyError::Element { element: e, error })?;
-            energy += self.out.energy;
-            for a in 0..24 {
-                f[g[a]] += self.out.f[a];
-            }
-            if want_h {
-                let map = &self.scatter[e * 576..(e + 1) * 576];
-                for a in 0..24 {
-                    let row = &self.out.h[a];
-                    let m = &map[a * 24..a * 24 + 24];
-                    for b in 0..24 {
-                        let k = m[b];
-                        if k != SKIP {
-                            self.vals[k as usize] += row[b];
+            let per = nel.div_ceil(threads);
+            let job = ElementJob { model, elem_dofs: &self.elem_dofs, scatter: &self.scatter, x, v, ck, cd, want_h };
+            let (first_eas, mut rest_eas) = eas.split_at_mut(per.min(nel) * nl);
+            let results: Vec<Result<f64, AssemblyError>> = std::thread::scope(|sc| {
+                let mut handles = Vec::new();
+                for (t, buf) in self.pool.iter_mut().take(threads - 1).enumerate() {
+                    let lo = (t + 1) * per;
+                    let hi = ((t + 2) * per).min(nel);
+                    let (mine, tail) = std::mem::take(&mut rest_eas).split_at_mut((hi.max(lo) - lo) * nl);
+                    rest_eas = tail;
+                    let job = &job;
+                    handles.push(sc.spawn(move || {
+                        buf.f.fill(0.0);
+                        if want_h {
+                            buf.vals.fill(0.0);
                         }
+                        job.run(lo..hi.max(lo), mine, &mut buf.ws, &mut buf.out, &mut buf.f, &mut buf.vals)
+                    }));
+                }
+                let mine = job.run(0..per.min(nel), first_eas, &mut self.ws, &mut self.out, f, &mut self.vals);
+                let mut all = vec![mine];
+                for h in handles {
+                    all.push(h.join().unwrap_or(Err(AssemblyError::NonFinite)));
+                }
+                all
+            });
+            energy = 0.0;
+            for r in results {
+                energy += r?;
+            }
+            for buf in self.pool.iter().take(threads - 1) {
+                for (a, b) in f.iter_mut().zip(&buf.f) {
+                    *a += b;
+                }
+                if want_h {
+                    for (a, b) in self.vals.iter_mut().zip(&buf.vals) {
+                        *a += b;
                     }
                 }
             }

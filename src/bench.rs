@@ -77,3 +77,119 @@ pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) 
     };
     (run(false), run(true))
 }
+
+use crate::assembly::Assembly;
+use crate::linsolve::LinearSolver;
+use crate::model::Model;
+use crate::scene::Scene;
+use crate::simulation::Simulation;
+use serde_json::json;
+
+/// Chrono's ANCF shell benchmark strip: 1 x 0.1 x 0.01 m, rho 500, E 2.1e7, nu 0.3, no damping,
+/// x = 0 edge clamped, D along +y, gravity -9.8 along y, `n` elements in a row, dt 1e-4,
+/// HHT alpha -0.2, abstol 1e-5.
+pub fn strip_scene(n: usize, jacobian: &str) -> Scene {
+    Scene::from_value(json!({
+        "name": format!("strip_{n}"),
+        "mesh": { "plate": { "x_axis": [1.0, 0.0, 0.0], "y_axis": [0.0, 0.0, -1.0], "length_x": 1.0, "length_y": 0.1, "nx": n, "ny": 1 } },
+        "materials": { "m": { "isotropic": { "E": 2.1e7, "nu": 0.3, "rho": 500.0 } } },
+        "layers": [ { "material": "m", "thickness": 0.01 } ],
+        "gravity": [0.0, -9.8, 0.0],
+        "node_sets": { "clamp": { "box": { "min": [-1e-9, -1.0, -1.0], "max": [1e-9, 1.0, 1.0] } } },
+        "constraints": [ { "fix": { "set": "clamp" } } ],
+        "analysis": { "dynamic": { "t_end": 1.0, "dt": 1e-4, "integrator": { "alpha": -0.2, "abstol": 1e-5, "jacobian": jacobian } } }
+    }))
+    .expect("strip scene")
+}
+
+/// (ms per step median, min, max; Newton iterations per step) over `repeats` runs of 100 timed
+/// steps after 10 warm-up steps.
+pub fn strip_timing(n: usize, jacobian: &str, repeats: usize) -> ((f64, f64, f64), f64) {
+    let mut times = Vec::new();
+    let mut its = 0.0;
+    for _ in 0..repeats {
+        let mut sim = Simulation::new(&strip_scene(n, jacobian)).expect("strip model");
+        sim.initialize().expect("initial state");
+        for _ in 0..10 {
+            sim.advance(1e-4).expect("warm-up step");
+        }
+        let i0 = sim.stats.newton_iterations;
+        let t0 = Instant::now();
+        for _ in 0..100 {
+            sim.advance(1e-4).expect("step");
+        }
+        times.push(t0.elapsed().as_secs_f64() * 1e3 / 100.0);
+        its = (sim.stats.newton_iterations - i0) as f64 / 100.0;
+    }
+    (stats(times), its)
+}
+
+/// A clamped square plate of `n` x `n` elements with a corner load (static model).
+pub fn square_plate(n: usize, threads: usize) -> Scene {
+    Scene::from_value(json!({
+        "mesh": { "plate": { "length_x": 1.0, "length_y": 1.0, "nx": n, "ny": n } },
+        "materials": { "m": { "isotropic": { "E": 2.1e8, "nu": 0.3, "rho": 500.0 } } },
+        "layers": [ { "material": "m", "thickness": 0.01 } ],
+        "node_sets": { "clamp": { "box": { "min": [-1e-9, -1.0, -1.0], "max": [1e-9, 2.0, 1.0] } },
+                       "tip": { "nearest": [1.0, 1.0, 0.0] } },
+        "constraints": [ { "fix": { "set": "clamp" } } ],
+        "loads": [ { "nodal_force": { "set": "tip", "force": [0.0, 0.0, -5.0] } } ],
+        "analysis": { "static": {} },
+        "threads": threads
+    }))
+    .expect("plate scene")
+}
+
+/// Peak resident memory of this process (MiB), from /proc/self/status.
+pub fn peak_memory_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+/// One Newton iteration of the square plate split into parts (s, median of `repeats`):
+/// (unknowns, element evaluation + assembly, numeric factorization, solve, set-up, peak MiB).
+pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64, f64, f64, f64, f64) {
+    let t_setup = Instant::now();
+    let model = Model::new(&square_plate(n, threads)).expect("model");
+    let mut asm = Assembly::new(&model);
+    let mut lin = LinearSolver::new(asm.n, &asm.col_ptr, &asm.row_idx);
+    let x = model.reference_state();
+    let v = vec![0.0; x.len()];
+    let mut f = vec![0.0; x.len()];
+    let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
+    // first factorization includes the symbolic analysis: count it as set-up
+    asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).expect("assembly");
+    lin.factorize(&asm.vals, true).expect("factorization");
+    let setup = t_setup.elapsed().as_secs_f64();
+    let (mut te, mut tf, mut ts) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..repeats {
+        let t0 = Instant::now();
+        asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).expect("assembly");
+        te.push(t0.elapsed().as_secs_f64());
+        let t1 = Instant::now();
+        lin.factorize(&asm.vals, true).expect("factorization");
+        tf.push(t1.elapsed().as_secs_f64());
+        let mut rhs: Vec<f64> = model.free.iter().map(|&g| 1.0 + f[g]).collect();
+        let t2 = Instant::now();
+        lin.solve(&mut rhs);
+        ts.push(t2.elapsed().as_secs_f64());
+    }
+    (asm.n, stats(te).0, stats(tf).0, stats(ts).0, setup, peak_memory_mib())
+}
+
+/// Least-squares slope of log(y) against log(x).
+pub fn growth_exponent(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
+    let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
+    let mx = lx.iter().sum::<f64>() / n;
+    let my = ly.iter().sum::<f64>() / n;
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}

@@ -140,6 +140,8 @@ pub struct Model {
     pub analysis: Analysis,
     /// Total mass (kg), elements and point masses.
     pub total_mass: f64,
+    /// Threads for element evaluation.
+    pub threads: usize,
 }
 
 fn resolve_set(mesh: &Mesh, name: &str, spec: &NodeSetSpec) -> Result<Vec<usize>, SceneError> {
@@ -530,6 +532,7 @@ impl Model {
             input_kinds,
             analysis,
             total_mass,
+            threads: scene.threads,
         })
     }
 

@@ -326,3 +326,34 @@ fn prescribed_motion_reaction_matches_inertia() {
         assert!((fz - total).abs() < 1e-6 * total.abs().max(1e-3), "reaction {fz} vs inertia {total}");
     }
 }
+
+#[test]
+fn threaded_element_loop_matches_serial() {
+    let base = ancf_shell::bench::square_plate(20, 1);
+    let mut par = base.clone();
+    par.threads = 2;
+    let mut results = Vec::new();
+    for scene in [base, par] {
+        let model = Model::new(&scene).unwrap();
+        let mut asm = Assembly::new(&model);
+        let mut x = model.reference_state();
+        for (i, &g) in model.free.iter().enumerate() {
+            x[g] += 1e-3 * (i as f64 * 0.3).sin();
+        }
+        let v = vec![0.1; x.len()];
+        let mut f = vec![0.0; x.len()];
+        let mut eas = vec![[0.0; 5]; model.elements.len()];
+        asm.internal(&model, &x, &v, 1.0, 0.5, true, &mut eas, &mut f).unwrap();
+        results.push((f, asm.vals.clone(), eas));
+    }
+    let (a, b) = (&results[0], &results[1]);
+    let fmax = a.0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let kmax = a.1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (x, y) in a.0.iter().zip(&b.0) {
+        assert!((x - y).abs() <= 1e-13 * fmax);
+    }
+    for (x, y) in a.1.iter().zip(&b.1) {
+        assert!((x - y).abs() <= 1e-13 * kmax);
+    }
+    assert_eq!(a.2, b.2, "EAS parameters are per element and must be identical");
+}

@@ -144,7 +144,84 @@ fn cmd_bench(args: &[String]) -> ExitCode {
                 }
             }
         }
-        other => return fail(&format!("unknown benchmark '{other}' (kernels)")),
+        "strip" => {
+            println!("| elements | Jacobian | ms per step (median, min, max of 5) | Newton iterations per step |");
+            println!("|---|---|---|---|");
+            for n in [7, 15, 31, 63] {
+                for jac in ["every_iteration", "reuse"] {
+                    let ((m, lo, hi), its) = strip_timing(n, jac, 5);
+                    println!("| {n} | {jac} | {m:.3} ({lo:.3}, {hi:.3}) | {its:.2} |");
+                }
+            }
+        }
+        "scaling" => {
+            let sizes: Vec<usize> = args
+                .get(1)
+                .map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect())
+                .unwrap_or(vec![8, 16, 32, 64, 128]);
+            let threads: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+            println!("threads for element evaluation: {threads}");
+            println!("| mesh | unknowns | elements + assembly (s) | factorization (s) | solve (s) | iteration total (s) | set-up incl. symbolic (s) | peak memory (MiB) |");
+            println!("|---|---|---|---|---|---|---|---|");
+            let mut rows = Vec::new();
+            for &n in &sizes {
+                let repeats = if n >= 64 { 3 } else { 7 };
+                let (dofs, te, tf, ts, setup, mem) = plate_iteration(n, threads, repeats);
+                println!(
+                    "| {n}x{n} | {dofs} | {te:.4} | {tf:.4} | {ts:.4} | {:.4} | {setup:.3} | {mem:.0} |",
+                    te + tf + ts
+                );
+                rows.push((dofs as f64, te, tf, ts));
+            }
+            if rows.len() >= 3 {
+                let x: Vec<f64> = rows.iter().map(|r| r.0).collect();
+                let e = growth_exponent(&x, &rows.iter().map(|r| r.1).collect::<Vec<_>>());
+                let f = growth_exponent(&x, &rows.iter().map(|r| r.2).collect::<Vec<_>>());
+                let s = growth_exponent(&x, &rows.iter().map(|r| r.3).collect::<Vec<_>>());
+                println!("\nfitted growth exponents (time ~ unknowns^p): elements + assembly {e:.2}, factorization {f:.2}, solve {s:.2}");
+            }
+        }
+        "cases" => {
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
+            println!("| scene | settings | simulated (s) | wall (s, median of 3) | real-time factor | ms per step | Newton it/step | tip z end |");
+            println!("|---|---|---|---|---|---|---|---|");
+            for name in ["iso_plate", "ort_cylinder"] {
+                for (label, sets) in [
+                    ("Chrono-compatible (bundled)", vec![]),
+                    ("same, Jacobian reuse", vec!["analysis.dynamic.integrator.jacobian=reuse".to_string()]),
+                ] {
+                    let scene = match Scene::load(&root.join(format!("{name}.json")), &sets) {
+                        Ok(s) => s,
+                        Err(e) => return fail(&format!("{e}")),
+                    };
+                    let mut walls = Vec::new();
+                    let mut last = (0.0, 0usize, 0usize);
+                    for _ in 0..3 {
+                        let mut sim = Simulation::new(&scene).expect("model");
+                        let r = ancf_shell::run::run(&mut sim, |_| {}).expect("run");
+                        walls.push(r.wall_seconds);
+                        last = (
+                            r.rows.last().map(|r| r.1[2]).unwrap_or(f64::NAN),
+                            sim.stats.steps,
+                            sim.stats.newton_iterations,
+                        );
+                    }
+                    let (w, _, _) = stats(walls);
+                    let t_end = match &scene.analysis {
+                        ancf_shell::scene::AnalysisSpec::Dynamic(d) => d.t_end,
+                        _ => 1.0,
+                    };
+                    println!(
+                        "| {name} | {label} | {t_end} | {w:.3} | {:.2} | {:.3} | {:.2} | {:.6} |",
+                        t_end / w,
+                        1e3 * w / last.1 as f64,
+                        last.2 as f64 / last.1 as f64,
+                        last.0
+                    );
+                }
+            }
+        }
+        other => return fail(&format!("unknown benchmark '{other}' (kernels, strip, scaling [sizes], cases)")),
     }
     ExitCode::SUCCESS
 }

@@ -26,6 +26,9 @@ fn yes() -> bool {
 fn two() -> usize {
     2
 }
+fn one_usize() -> usize {
+    1
+}
 
 /// The whole scene.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -63,6 +66,10 @@ pub struct Scene {
     #[serde(default)]
     pub outputs: Vec<OutputSpec>,
     pub analysis: AnalysisSpec,
+    /// Threads for the element loop (1..=64; used on meshes of 256+ elements). An FMU stays on
+    /// one thread unless the scene asks for more; threads never outlive an evaluation.
+    #[serde(default = "one_usize")]
+    pub threads: usize,
     /// What an FMU built from this scene exposes (parameters, inputs).
     #[serde(default)]
     pub fmi: FmiSpec,
@@ -452,7 +459,7 @@ fn def_maxit() -> usize {
     20
 }
 fn def_jac() -> JacobianUpdate {
-    JacobianUpdate::EveryIteration
+    JacobianUpdate::Reuse
 }
 fn def_a0() -> InitialAcceleration {
     InitialAcceleration::Consistent

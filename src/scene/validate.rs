@@ -204,6 +204,7 @@ impl Scene {
         }
         finite("gravity", &self.gravity)?;
         count("element.in_plane_points", self.element.in_plane_points, 1, 5)?;
+        count("threads", self.threads, 1, 64)?;
         count("element.thickness_points", self.element.thickness_points, 1, 5)?;
         for (name, s) in &self.node_sets {
             let p = format!("node_sets.{name}");
