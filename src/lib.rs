@@ -2,6 +2,10 @@
 //! shear-deformable, with ANS and EAS), layered orthotropic Saint-Venant-Kirchhoff material,
 //! HHT dynamics and static Newton, driven by JSON scenes; shipped as an FMI 2.0 CS unit.
 
+// The numeric kernels index several fixed-size arrays in lockstep (B rows, nodal vectors,
+// strain components); index loops say that more plainly than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 pub mod assembly;
 pub mod element;
 pub mod integrate;

@@ -69,7 +69,8 @@ impl Material {
         let delta = self.delta();
         let pair_ok =
             1.0 - nxy * nxy * ey / ex > 0.0 && 1.0 - nxz * nxz * ez / ex > 0.0 && 1.0 - nyz * nyz * ez / ey > 0.0;
-        if !(delta.is_finite() && delta > 1e-12) || !pair_ok || self.nu.iter().any(|v| !v.is_finite()) {
+        let delta_ok = delta.is_finite() && delta > 1e-12;
+        if !delta_ok || !pair_ok || self.nu.iter().any(|v| !v.is_finite()) {
             return Err(MaterialError::NotPositiveDefinite { delta });
         }
         Ok(())

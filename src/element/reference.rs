@@ -268,7 +268,7 @@ impl ElementRef {
                     for (ix, xi) in gp.iter().enumerate() {
                         let (j, s) = jacobian(q0, *xi, *eta, zeta, c);
                         let det = det3_cols(&j);
-                        if !(det > 0.0) || !det.is_finite() {
+                        if det.is_nan() || det <= 0.0 || !det.is_finite() {
                             return Err(GeometryError::NonPositiveJacobian { xi: *xi, eta: *eta, zeta, det });
                         }
                         let gc = inv3_cols(&j).unwrap();

@@ -196,6 +196,7 @@ fn dof_all() -> DofSelection {
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
+#[allow(clippy::large_enum_variant)] // parsed once per scene; boxing would only complicate serde
 pub enum ConstraintSpec {
     /// Fixes coordinates of a node set at their reference values.
     Fix {
