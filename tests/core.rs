@@ -1,8 +1,9 @@
 //! Solver-core checks at model level: global tangent (elements, damping, follower pressure,
-#![allow(clippy::needless_range_loop)]
 //! moments, springs) vs central finite differences of the global residual; quadratic Newton
 //! convergence; invariance under a rigid rotation of the scene; reactions, energies, load
 //! totals; mass.
+
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 use ancf_shell::assembly::Assembly;
