@@ -9,7 +9,7 @@ use crate::scene::{DynamicSpec, InitialAcceleration, IntegratorSpec, Quantity, S
 
 /// Everything that defines where a simulation is: enough to roll back a failed step or to
 /// save and restore the FMU state.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, Default, PartialEq)]
 pub struct State {
     /// Time (s); in a static solve, the load factor.
     pub t: f64,
@@ -34,6 +34,30 @@ pub struct State {
     pub inputs_prev: Vec<f64>,
     /// The internal step the controller will try next (s).
     pub h_next: f64,
+}
+
+impl Clone for State {
+    fn clone(&self) -> Self {
+        let mut s = State::default();
+        s.clone_from(self);
+        s
+    }
+
+    /// Copies into the existing buffers (no allocation once the sizes match): rollback copies
+    /// are taken every step.
+    fn clone_from(&mut self, o: &Self) {
+        self.t = o.t;
+        self.x.clone_from(&o.x);
+        self.v.clone_from(&o.v);
+        self.a.clone_from(&o.a);
+        self.eas.clone_from(&o.eas);
+        self.prev_force.clone_from(&o.prev_force);
+        self.reactions.clone_from(&o.reactions);
+        self.strain_energy = o.strain_energy;
+        self.inputs.clone_from(&o.inputs);
+        self.inputs_prev.clone_from(&o.inputs_prev);
+        self.h_next = o.h_next;
+    }
 }
 
 /// Counters of the work done.
@@ -112,6 +136,10 @@ pub struct Simulation {
     pub(crate) hold: (f64, f64),
     /// Step size the current factorization was built for (Jacobian reuse); None: stale.
     pub(crate) jac_h: Option<f64>,
+    /// Rollback buffers of `advance` (kept to avoid allocating per step).
+    pub(crate) saved: State,
+    pub(crate) backup: State,
+    pub(crate) held_inputs: Vec<f64>,
     // scratch (all-coordinate vectors unless noted)
     pub(crate) fi: Vec<f64>,
     pub(crate) fe: Vec<f64>,
@@ -165,6 +193,8 @@ impl Simulation {
             model,
             asm,
             lin,
+            saved: state.clone(),
+            backup: state.clone(),
             state,
             stats: Stats::default(),
             integrator,
@@ -173,6 +203,7 @@ impl Simulation {
             needs_final_eval,
             hold: (0.0, 0.0),
             jac_h: None,
+            held_inputs: Vec::new(),
             fi: vec![0.0; ndof],
             fe: vec![0.0; ndof],
             ma: vec![0.0; ndof],

@@ -24,7 +24,10 @@ impl Simulation {
         if self.stats.steps == 0 && self.state.t == 0.0 && self.stats.element_evaluations == 0 {
             self.initialize()?;
         }
-        let saved = self.state.clone();
+        // rollback copies in buffers kept by the simulation (no allocation after the first step)
+        let mut saved = std::mem::take(&mut self.saved);
+        saved.clone_from(&self.state);
+        let mut backup = std::mem::take(&mut self.backup);
         let t_start = self.state.t;
         let t_end = self.state.t + dt;
         self.hold = (t_start, dt);
@@ -37,11 +40,11 @@ impl Simulation {
                 h = remaining;
             }
             loop {
-                let backup = self.state.clone();
+                backup.clone_from(&self.state);
                 let mut result = self.try_step(h);
                 if result.is_err() && self.integrator.jacobian == JacobianUpdate::Reuse && self.jac_h.is_some() {
                     // the kept matrix may be too old: retry once with a fresh one
-                    self.state = backup.clone();
+                    self.state.clone_from(&backup);
                     self.jac_h = None;
                     result = self.try_step(h);
                 }
@@ -58,14 +61,16 @@ impl Simulation {
                         break;
                     }
                     Err(e) => {
-                        self.state = backup;
+                        self.state.clone_from(&backup);
                         self.jac_h = None;
                         self.stats.cutbacks += 1;
                         successes = 0;
                         h *= 0.5;
                         if h < self.integrator.min_step {
                             let t = self.state.t;
-                            self.state = saved;
+                            self.state.clone_from(&saved);
+                            self.saved = saved;
+                            self.backup = backup;
                             return Err(SolveError::NoConvergence { t, h: 2.0 * h, reason: format!("{e}") });
                         }
                         self.state.h_next = h;
@@ -75,6 +80,8 @@ impl Simulation {
         }
         self.state.t = t_end.max(self.state.t);
         self.state.inputs_prev.clone_from(&self.state.inputs);
+        self.saved = saved;
+        self.backup = backup;
         Ok(())
     }
 
@@ -93,11 +100,13 @@ impl Simulation {
             // motion inputs move linearly across the advance() interval
             let (ta, span) = self.hold;
             let f = if span > 0.0 { ((t1 - ta) / span).clamp(0.0, 1.0) } else { 1.0 };
-            let held: Vec<f64> =
-                self.state.inputs_prev.iter().zip(&self.state.inputs).map(|(a, b)| a + f * (b - a)).collect();
+            let mut held = std::mem::take(&mut self.held_inputs);
+            held.clear();
+            held.extend(self.state.inputs_prev.iter().zip(&self.state.inputs).map(|(a, b)| a + f * (b - a)));
             for k in 0..self.model.constraints.len() {
                 self.model.apply_motion(k, t1, &held, &mut self.x1);
             }
+            self.held_inputs = held;
         }
         for g in 0..ndof {
             match self.model.dofs[g] {

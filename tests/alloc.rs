@@ -1,0 +1,94 @@
+//! The time-stepping hot loop does not allocate: a counting global allocator around steps of
+//! the bundled scenes after warm-up (Cholesky path: Iso plate; with the default Jacobian reuse).
+
+use ancf_shell::{Scene, Simulation};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+thread_local! {
+    /// Allocations made by this thread (tests run on parallel threads).
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        System.alloc(l)
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        System.dealloc(p, l)
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        System.realloc(p, l, n)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count_steps(scene: &str, sets: &[&str], steps: usize) -> usize {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes").join(scene);
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::load(&path, &sets).unwrap();
+    let mut sim = Simulation::new(&scene).unwrap();
+    let dt = sim.dynamic_spec().unwrap().dt;
+    sim.initialize().unwrap();
+    for _ in 0..5 {
+        sim.advance(dt).unwrap();
+    }
+    let before = allocs();
+    for _ in 0..steps {
+        sim.advance(dt).unwrap();
+    }
+    allocs() - before
+}
+
+#[test]
+fn stepping_allocates_nothing() {
+    let n = count_steps("iso_plate.json", &[], 50);
+    eprintln!("allocations in 50 Chrono-compatible Iso steps: {n}");
+    assert_eq!(n, 0);
+    let n = count_steps(
+        "iso_plate.json",
+        &["analysis.dynamic.integrator.jacobian=reuse", "analysis.dynamic.integrator.alpha=-0.1"],
+        50,
+    );
+    eprintln!("allocations in 50 Iso steps, HHT alpha -0.1, Jacobian reuse: {n}");
+    assert_eq!(n, 0);
+    let n = count_steps("ort_cylinder.json", &[], 20);
+    eprintln!("allocations in 20 Ort cylinder steps: {n}");
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn factorization_and_solve_allocate_nothing() {
+    use ancf_shell::assembly::Assembly;
+    use ancf_shell::linsolve::LinearSolver;
+    use ancf_shell::model::Model;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes/iso_plate.json");
+    let model = Model::new(&Scene::load(&path, &[]).unwrap()).unwrap();
+    let mut asm = Assembly::new(&model);
+    let mut lin = LinearSolver::new(asm.n, &asm.col_ptr, &asm.row_idx);
+    let x = model.reference_state();
+    let v = vec![0.0; x.len()];
+    let mut f = vec![0.0; x.len()];
+    let mut eas = vec![[0.0; 5]; model.elements.len()];
+    asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).unwrap();
+    lin.factorize(&asm.vals, true).unwrap();
+    let mut rhs = vec![1.0; asm.n];
+    let a0 = allocs();
+    asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).unwrap();
+    let a1 = allocs();
+    lin.factorize(&asm.vals, true).unwrap();
+    let a2 = allocs();
+    lin.solve(&mut rhs);
+    let a3 = allocs();
+    eprintln!("allocations: assembly {}, factorization {}, solve {}", a1 - a0, a2 - a1, a3 - a2);
+    assert_eq!((a1 - a0, a3 - a2), (0, 0));
+}
