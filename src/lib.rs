@@ -22,7 +22,7 @@ pub mod simulation;
 
 pub use scene::Scene;
 pub use simulation::{Simulation, SolveError, State, Stats};
+pub mod bench;
 pub mod fmi;
 pub mod package;
 pub mod run;
-pub mod bench;

@@ -60,6 +60,8 @@ pub fn csv(names: &[String], rows: &[(f64, Vec<f64>)]) -> String {
     }
     s.push('\n');
     for (t, v) in rows {
+        // exact (shortest round-trip) times: the communication points k * interval, which an
+        // FMI master reproduces bit for bit
         s.push_str(&format!("{t:e}"));
         for x in v {
             s.push_str(&format!(",{x:e}"));

@@ -22,12 +22,11 @@ pub fn run(sim: &mut Simulation, mut progress: impl FnMut(f64)) -> Result<RunRes
         let interval = d.output_interval.unwrap_or(d.dt);
         let n = (d.t_end / interval - 1e-9).ceil().max(1.0) as usize;
         for k in 1..=n {
-            // row times on a clean grid (k * interval carries round-off like 0.009000000000000001)
-            let target = (((k as f64 * interval) / 1e-12).round() * 1e-12).min(d.t_end);
+            // communication points k * interval, as fmpy and other masters step (the CSV prints
+            // them rounded to 12 significant digits)
+            let target = (k as f64 * interval).min(d.t_end);
             let dt = target - sim.time();
             sim.advance(dt)?;
-            // snap to the exact row time so rows are not polluted by round-off
-            sim.state.t = target;
             rows.push((target, sim.outputs()));
             if k % 50 == 0 {
                 progress(k as f64 / n as f64);

@@ -294,6 +294,12 @@ impl Simulation {
         self.statics.as_ref()
     }
 
+    /// Drops the kept Newton matrix (Jacobian reuse): the next step factorizes afresh. Used
+    /// when a state is saved or restored, so that continuations are bit-identical.
+    pub fn forget_factorization(&mut self) {
+        self.jac_h = None;
+    }
+
     /// Linear-solver counters (Cholesky vs LU).
     pub fn linear_stats(&self) -> crate::linsolve::LinearStats {
         self.lin.stats

@@ -359,3 +359,23 @@ fn threaded_element_loop_matches_serial() {
     }
     assert_eq!(a.2, b.2, "EAS parameters are per element and must be identical");
 }
+
+#[test]
+fn fidelity_preset_fills_unset_fields_only() {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("fmu/scenes/ort_cylinder_static.json")).unwrap())
+            .unwrap();
+    v["fidelity"] = json!("coarse");
+    v["analysis"] = json!({ "static": { "load_steps": 3 } });
+    let s = Scene::from_value(v.clone()).unwrap();
+    match &s.analysis {
+        ancf_shell::scene::AnalysisSpec::Static(st) => {
+            assert_eq!(st.tolerance, 1e-4);
+            assert_eq!(st.load_steps, 3, "an explicit field wins over the preset");
+        }
+        _ => panic!(),
+    }
+    v["fidelity"] = json!("ultra");
+    let e = Scene::from_value(v).unwrap_err().to_string();
+    assert!(e.contains("fidelity") && e.contains("ultra"), "{e}");
+}

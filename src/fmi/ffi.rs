@@ -30,33 +30,45 @@ thread_local! {
 
 static HOOK: Once = Once::new();
 
+type Hook = Box<dyn Fn(&std::panic::PanicHookInfo<'_>) + Sync + Send + 'static>;
+
+/// The hook that was installed before ours (std's default one is a zero-sized box: nothing is
+/// allocated, so nothing is left behind when the library is unloaded).
+static PREVIOUS_HOOK: std::sync::OnceLock<Hook> = std::sync::OnceLock::new();
+
+fn hook(info: &std::panic::PanicHookInfo<'_>) {
+    if DEPTH.with(|d| d.get()) == 0 {
+        // not inside an FMI call (the library is linked into a Rust program): as before
+        if let Some(h) = PREVIOUS_HOOK.get() {
+            h(info);
+        }
+        return;
+    }
+    let payload = info.payload();
+    let text = if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic payload".to_string()
+    };
+    let text = match info.location() {
+        Some(l) => format!("{text} at {}:{}", l.file(), l.line()),
+        None => text,
+    };
+    let old = PANIC_MSG.with(|m| m.replace(Box::into_raw(Box::new(text))));
+    if !old.is_null() {
+        // SAFETY: produced by Box::into_raw above and not taken since.
+        drop(unsafe { Box::from_raw(old) });
+    }
+}
+
+/// Installs the hook once: panics inside FMI calls go to the instance's logger, not stderr.
 fn install_hook() {
     HOOK.call_once(|| {
-        let previous = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            if DEPTH.with(|d| d.get()) == 0 {
-                // not ours (the library is linked into a Rust program): default behaviour
-                previous(info);
-                return;
-            }
-            let payload = info.payload();
-            let text = if let Some(s) = payload.downcast_ref::<&str>() {
-                (*s).to_string()
-            } else if let Some(s) = payload.downcast_ref::<String>() {
-                s.clone()
-            } else {
-                "unknown panic payload".to_string()
-            };
-            let text = match info.location() {
-                Some(l) => format!("{text} at {}:{}", l.file(), l.line()),
-                None => text,
-            };
-            let old = PANIC_MSG.with(|m| m.replace(Box::into_raw(Box::new(text))));
-            if !old.is_null() {
-                // SAFETY: produced by Box::into_raw above and not taken since.
-                drop(unsafe { Box::from_raw(old) });
-            }
-        }));
+        let _ = PREVIOUS_HOOK.set(std::panic::take_hook());
+        // a plain fn item: a zero-sized box, no allocation
+        std::panic::set_hook(Box::new(hook));
     });
 }
 
@@ -154,7 +166,9 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     categories: *const fmi2String,
 ) -> fmi2Status {
     with(c, "fmi2SetDebugLogging", |i| {
-        let Some(cats) = slice(categories, nCategories) else { return null_arg(i, "fmi2SetDebugLogging", "categories") };
+        let Some(cats) = slice(categories, nCategories) else {
+            return null_arg(i, "fmi2SetDebugLogging", "categories");
+        };
         let mut names = Vec::with_capacity(cats.len());
         for &p in cats {
             match string(p) {
@@ -252,7 +266,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Ok(inst) => Box::into_raw(Box::new(inst)) as fmi2Component,
             Err(e) => {
                 // the logger moved into Instance::new; build a new one for the message
-                let log = Logger::new(Sink::C { logger: cb.logger, env: cb.componentEnvironment }, &name, loggingOn != 0);
+                let log =
+                    Logger::new(Sink::C { logger: cb.logger, env: cb.componentEnvironment }, &name, loggingOn != 0);
                 log.log(fmi2Error, Cat::Error, &format!("fmi2Instantiate: {}", e.0));
                 null_mut()
             }
@@ -263,7 +278,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
         Err(msg) => {
             let name = string(instanceName).unwrap_or_default();
             let log = Logger::new(Sink::C { logger: cb.logger, env: cb.componentEnvironment }, &name, true);
-            let _ = guarded(|| log.log(fmi2Error, Cat::Error, &format!("fmi2Instantiate: internal error (panic: {msg})")));
+            let _ =
+                guarded(|| log.log(fmi2Error, Cat::Error, &format!("fmi2Instantiate: internal error (panic: {msg})")));
             null_mut()
         }
     }
@@ -295,7 +311,11 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 ) -> fmi2Status {
     with(c, "fmi2SetupExperiment", |i| {
         i.trace(|| format!("fmi2SetupExperiment(toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime})"));
-        i.setup_experiment((toleranceDefined != 0).then_some(tolerance), startTime, (stopTimeDefined != 0).then_some(stopTime))
+        i.setup_experiment(
+            (toleranceDefined != 0).then_some(tolerance),
+            startTime,
+            (stopTimeDefined != 0).then_some(stopTime),
+        )
     })
 }
 
@@ -331,50 +351,79 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     })
 }
 
-macro_rules! getter {
-    ($fname:ident, $ty:ty, $method:ident) => {
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn $fname(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *mut $ty,
-        ) -> fmi2Status {
-            const NAME: &str = stringify!($fname);
-            with(c, NAME, |i| {
-                let Some(vrs) = slice(vr, nvr) else { return null_arg(i, NAME, "vr") };
-                let Some(out) = slice_mut(value, nvr) else { return null_arg(i, NAME, "value") };
-                i.trace(|| format!("{NAME}(vr={vrs:?})"));
-                i.$method(vrs, out)
-            })
-        }
-    };
+// (written out, not by macro: cbindgen does not expand macros)
+
+unsafe fn get_values<T>(
+    c: fmi2Component,
+    name: &str,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut T,
+    f: impl FnOnce(&mut Instance, &[u32], &mut [T]) -> fmi2Status,
+) -> fmi2Status {
+    with(c, name, |i| {
+        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, name, "vr") };
+        let Some(out) = slice_mut(value, nvr) else { return null_arg(i, name, "value") };
+        i.trace(|| format!("{name}(vr={vrs:?})"));
+        f(i, vrs, out)
+    })
 }
 
-macro_rules! setter {
-    ($fname:ident, $ty:ty, $method:ident) => {
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn $fname(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *const $ty,
-        ) -> fmi2Status {
-            const NAME: &str = stringify!($fname);
-            with(c, NAME, |i| {
-                let Some(vrs) = slice(vr, nvr) else { return null_arg(i, NAME, "vr") };
-                let Some(vals) = slice(value, nvr) else { return null_arg(i, NAME, "value") };
-                i.trace(|| format!("{NAME}(vr={vrs:?}, value={vals:?})"));
-                i.$method(vrs, vals)
-            })
-        }
-    };
+unsafe fn set_values<T: std::fmt::Debug>(
+    c: fmi2Component,
+    name: &str,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const T,
+    f: impl FnOnce(&mut Instance, &[u32], &[T]) -> fmi2Status,
+) -> fmi2Status {
+    with(c, name, |i| {
+        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, name, "vr") };
+        let Some(vals) = slice(value, nvr) else { return null_arg(i, name, "value") };
+        i.trace(|| format!("{name}(vr={vrs:?}, value={vals:?})"));
+        f(i, vrs, vals)
+    })
 }
 
-getter!(fmi2GetReal, fmi2Real, get_real);
-getter!(fmi2GetInteger, fmi2Integer, get_integer);
-setter!(fmi2SetReal, fmi2Real, set_real);
-setter!(fmi2SetInteger, fmi2Integer, set_integer);
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    get_values(c, "fmi2GetReal", vr, nvr, value, |i, v, o| i.get_real(v, o))
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    get_values(c, "fmi2GetInteger", vr, nvr, value, |i, v, o| i.get_integer(v, o))
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    set_values(c, "fmi2SetReal", vr, nvr, value, |i, v, x| i.set_real(v, x))
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    set_values(c, "fmi2SetInteger", vr, nvr, value, |i, v, x| i.set_integer(v, x))
+}
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetBoolean(
@@ -504,7 +553,11 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2F
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, FMUstate: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
     with(c, "fmi2SerializedFMUstateSize", |i| {
         if let Err(s) = i.state_allowed("fmi2SerializedFMUstateSize") {
             return s;
@@ -536,7 +589,10 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
         }
         let bytes = i.serialize(&*(FMUstate as *const Snapshot));
         if size < bytes.len() {
-            return i.error(&format!("fmi2SerializeFMUstate: buffer of {size} bytes is smaller than the state ({} bytes)", bytes.len()));
+            return i.error(&format!(
+                "fmi2SerializeFMUstate: buffer of {size} bytes is smaller than the state ({} bytes)",
+                bytes.len()
+            ));
         }
         let Some(out) = slice_mut(serializedState as *mut u8, bytes.len()) else {
             return null_arg(i, "fmi2SerializeFMUstate", "serializedState");
@@ -648,7 +704,9 @@ pub unsafe extern "C" fn fmi2DoStep(
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2CancelStep", |i| i.unsupported("fmi2CancelStep", "fmi2DoStep runs synchronously: there is no step in progress"))
+    with(c, "fmi2CancelStep", |i| {
+        i.unsupported("fmi2CancelStep", "fmi2DoStep runs synchronously: there is no step in progress")
+    })
 }
 
 #[unsafe(no_mangle)]
@@ -672,7 +730,11 @@ pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, 
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Integer) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
     with(c, "fmi2GetIntegerStatus", |i| {
         if value.is_null() {
             return null_arg(i, "fmi2GetIntegerStatus", "value");
@@ -682,7 +744,11 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKin
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     with(c, "fmi2GetBooleanStatus", |i| {
         if value.is_null() {
             return null_arg(i, "fmi2GetBooleanStatus", "value");
@@ -692,7 +758,11 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKin
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2String) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
     with(c, "fmi2GetStringStatus", |i| {
         if value.is_null() {
             return null_arg(i, "fmi2GetStringStatus", "value");

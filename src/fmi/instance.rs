@@ -17,7 +17,7 @@
 use super::logger::{Cat, Logger};
 use super::types::*;
 use super::vars::{Causality, ParamTarget, Role, Table, VarType, Variability};
-use crate::model::Load;
+use crate::model::{InputKind, Load};
 use crate::scene::Scene;
 use crate::simulation::{Simulation, State, Stats};
 use std::collections::HashSet;
@@ -97,7 +97,13 @@ pub struct Snapshot {
 }
 
 fn counters(s: &Stats) -> [u64; 5] {
-    [s.steps as u64, s.newton_iterations as u64, s.factorizations as u64, s.cutbacks as u64, s.element_evaluations as u64]
+    [
+        s.steps as u64,
+        s.newton_iterations as u64,
+        s.factorizations as u64,
+        s.cutbacks as u64,
+        s.element_evaluations as u64,
+    ]
 }
 
 /// Magic value marking a live instance (catches some stale or foreign pointers).
@@ -129,7 +135,8 @@ pub struct InstantiateError(pub String);
 /// Reads the scene of an unpacked FMU: the only `*.json` in `resources`, or
 /// `<model_identifier>.json` if there are several.
 pub fn read_scene(resources: &Path, model_identifier: Option<&str>) -> Result<(String, PathBuf), String> {
-    let rd = std::fs::read_dir(resources).map_err(|e| format!("cannot read the resources directory {}: {e}", resources.display()))?;
+    let rd = std::fs::read_dir(resources)
+        .map_err(|e| format!("cannot read the resources directory {}: {e}", resources.display()))?;
     let mut found: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "json") && p.is_file())
@@ -142,7 +149,12 @@ pub fn read_scene(resources: &Path, model_identifier: Option<&str>) -> Result<(S
             let want = model_identifier.map(|m| format!("{m}.json"));
             match found.iter().find(|p| want.as_deref().is_some_and(|w| p.file_name().is_some_and(|f| f == w))) {
                 Some(p) => p.clone(),
-                None => return Err(format!("several *.json in {} and none named <modelIdentifier>.json", resources.display())),
+                None => {
+                    return Err(format!(
+                        "several *.json in {} and none named <modelIdentifier>.json",
+                        resources.display()
+                    ))
+                }
             }
         }
     };
@@ -198,10 +210,15 @@ type R = Result<(), fmi2Status>;
 impl Instance {
     /// Creates an instance from an unpacked FMU's resources directory. `guid`, when given,
     /// must equal the GUID derived from the scene found there.
-    pub fn new(log: Logger, resources: &Path, guid: Option<&str>, model_identifier: Option<&str>) -> Result<Instance, InstantiateError> {
+    pub fn new(
+        log: Logger,
+        resources: &Path,
+        guid: Option<&str>,
+        model_identifier: Option<&str>,
+    ) -> Result<Instance, InstantiateError> {
         let (text, path) = read_scene(resources, model_identifier).map_err(InstantiateError)?;
-        let (scene, scene_json, table, own_guid) =
-            describe(&text).map_err(|e| InstantiateError(format!("the scene {} is not usable: {e}", path.display())))?;
+        let (scene, scene_json, table, own_guid) = describe(&text)
+            .map_err(|e| InstantiateError(format!("the scene {} is not usable: {e}", path.display())))?;
         if let Some(g) = guid {
             if g.trim() != own_guid {
                 return Err(InstantiateError(format!(
@@ -318,7 +335,13 @@ impl Instance {
     }
 
     fn load_scale(&self, params: &[f64]) -> f64 {
-        self.table.params.iter().zip(params).find(|(p, _)| p.target == ParamTarget::LoadScale).map(|(_, v)| *v).unwrap_or(1.0)
+        self.table
+            .params
+            .iter()
+            .zip(params)
+            .find(|(p, _)| p.target == ParamTarget::LoadScale)
+            .map(|(_, v)| *v)
+            .unwrap_or(1.0)
     }
 
     /// Builds, initializes (dynamic) or solves (static) the simulation for the current
@@ -350,7 +373,10 @@ impl Instance {
             sim.initialize().map_err(|e| format!("initial state: {e}"))?;
         }
         if let Some(bad) = sim.outputs().iter().position(|v| !v.is_finite()) {
-            return Err(format!("output {} is not finite after initialization", self.table.vars[self.table.outputs[bad]].name));
+            return Err(format!(
+                "output {} is not finite after initialization",
+                self.table.vars[self.table.outputs[bad]].name
+            ));
         }
         self.sim = Some(sim);
         self.base_loads = base;
@@ -365,7 +391,10 @@ impl Instance {
                 let msg = format!("{func}: value reference {vr} ({}) is a {:?} variable, not {:?}", v.name, v.ty, ty);
                 Err(self.error(&msg))
             }
-            None => Err(self.error(&format!("{func}: unknown value reference {vr} (this FMU has 0..={})", self.table.vars.len() - 1))),
+            None => Err(self.error(&format!(
+                "{func}: unknown value reference {vr} (this FMU has 0..={})",
+                self.table.vars.len() - 1
+            ))),
         }
     }
 
@@ -387,12 +416,17 @@ impl Instance {
         }
         if let Some(t) = stop {
             if !t.is_finite() || t < start {
-                return self.error(&format!("fmi2SetupExperiment: stopTime {t} is not finite or before startTime {start}"));
+                return self
+                    .error(&format!("fmi2SetupExperiment: stopTime {t} is not finite or before startTime {start}"));
             }
         }
         if let Some(tol) = tolerance {
             // The scene's Newton tolerances rule; the master's tolerance is only reported.
-            self.log.log(fmi2OK, Cat::Events, &format!("tolerance {tol} noted; the scene's solver tolerances are used (parameters analysis.*)"));
+            self.log.log(
+                fmi2OK,
+                Cat::Events,
+                &format!("tolerance {tol} noted; the scene's solver tolerances are used (parameters analysis.*)"),
+            );
         }
         self.run.start_time = start;
         self.run.stop_time = stop;
@@ -503,12 +537,15 @@ impl Instance {
     fn set_value(&mut self, func: &str, idx: usize, v: f64) -> fmi2Status {
         let var = self.table.vars[idx].clone();
         if !v.is_finite() {
-            return self.discard(&format!("{func}: value {v} for {} (vr {}) rejected: it must be finite", var.name, var.vr));
+            return self
+                .discard(&format!("{func}: value {v} for {} (vr {}) rejected: it must be finite", var.name, var.vr));
         }
         let mode = self.run.mode;
         match var.role {
             Role::Time => self.error(&format!("{func}: time (vr 0) cannot be set")),
-            Role::Output(_) => self.error(&format!("{func}: {} (vr {}) is an output and cannot be set", var.name, var.vr)),
+            Role::Output(_) => {
+                self.error(&format!("{func}: {} (vr {}) is an output and cannot be set", var.name, var.vr))
+            }
             Role::Input(k) => {
                 self.run.inputs[k] = v;
                 fmi2OK
@@ -575,15 +612,21 @@ impl Instance {
         if vrs.is_empty() {
             return fmi2OK;
         }
-        let allowed: &[Mode] =
-            if setter { &[Instantiated, InitializationMode, StepComplete] } else { &[InitializationMode, StepComplete, StepFailed, Terminated, Error] };
+        let allowed: &[Mode] = if setter {
+            &[Instantiated, InitializationMode, StepComplete]
+        } else {
+            &[InitializationMode, StepComplete, StepFailed, Terminated, Error]
+        };
         if let Err(s) = self.require(func, allowed) {
             return s;
         }
         let vr = vrs[0];
         match self.table.by_vr(vr) {
             Some(v) => {
-                let msg = format!("{func}: value reference {vr} ({}) is a {:?} variable; this FMU has no variables of this type", v.name, v.ty);
+                let msg = format!(
+                    "{func}: value reference {vr} ({}) is a {:?} variable; this FMU has no variables of this type",
+                    v.name, v.ty
+                );
                 self.error(&msg)
             }
             None => self.error(&format!("{func}: unknown value reference {vr}")),
@@ -619,10 +662,22 @@ impl Instance {
         let Some(sim) = self.sim.as_mut() else {
             return self.error("fmi2DoStep: no simulation (internal)");
         };
+        // Force and moment inputs hold over the step; set before the first step they also hold
+        // at the start time (the initial state is recomputed with them). Motion inputs are the
+        // values to reach at the end of the step (the core moves linearly from the value at tc);
+        // their value at the start time is the one set before fmi2ExitInitializationMode.
+        let loads: Vec<bool> =
+            sim.model.input_kinds.iter().map(|k| matches!(k, InputKind::Force | InputKind::Moment)).collect();
+        let is_load = |i: usize| loads[i];
         let first = sim.stats.steps == 0;
-        let initial_inputs_changed = first && self.run.prepared.as_ref().is_some_and(|p| p.1 != inputs);
+        let initial_inputs_changed = first
+            && self.run.prepared.as_ref().is_some_and(|p| (0..inputs.len()).any(|i| is_load(i) && p.1[i] != inputs[i]));
         for (i, &v) in inputs.iter().enumerate() {
-            sim.set_input(i, v);
+            if is_load(i) {
+                sim.set_input(i, v);
+            } else {
+                sim.state.inputs[i] = v;
+            }
         }
         if initial_inputs_changed {
             // inputs set between initialization and the first step hold from the start time
@@ -714,7 +769,13 @@ impl Instance {
 
     // ---------------------------------------------------------------- FMU state
 
-    pub fn snapshot(&self) -> Snapshot {
+    /// Captures the FMU state. The kept Newton matrix (Jacobian reuse) is forgotten here and
+    /// on restore, so the run that continues and a run restored from this state both start the
+    /// next step with a fresh factorization: continuations are bit-identical.
+    pub fn snapshot(&mut self) -> Snapshot {
+        if let Some(sim) = self.sim.as_mut() {
+            sim.forget_factorization();
+        }
         Snapshot {
             run: self.run.clone(),
             sim: self.sim.as_ref().map(|s| SimSnapshot { state: s.state.clone(), counters: counters(&s.stats) }),
@@ -736,7 +797,10 @@ impl Instance {
                 let reuse = self.sim.is_some()
                     && self.run.prepared.as_ref().is_some_and(|p| {
                         // same non-tunable parameters: the model is the same
-                        p.0.iter().zip(params).zip(&self.table.params).all(|((a, b), tp)| tp.target == ParamTarget::LoadScale || a.to_bits() == b.to_bits())
+                        p.0.iter()
+                            .zip(params)
+                            .zip(&self.table.params)
+                            .all(|((a, b), tp)| tp.target == ParamTarget::LoadScale || a.to_bits() == b.to_bits())
                     });
                 if !reuse {
                     match self.build(params) {
@@ -764,6 +828,7 @@ impl Instance {
                     return self.error("fmi2SetFMUstate: the FMU state does not fit this model (vector sizes)");
                 }
                 sim.state = st.clone();
+                sim.forget_factorization();
                 sim.model.loads = scaled_loads(&self.base_loads, scale);
                 let c = ss.counters;
                 sim.stats = Stats {
@@ -772,10 +837,12 @@ impl Instance {
                     factorizations: c[2] as usize,
                     cutbacks: c[3] as usize,
                     element_evaluations: c[4] as usize,
-                    last_residuals: Vec::new(),
+                    ..Default::default()
                 };
             }
-            (Some(_), None) => return self.error("fmi2SetFMUstate: inconsistent FMU state (simulation without preparation record)"),
+            (Some(_), None) => {
+                return self.error("fmi2SetFMUstate: inconsistent FMU state (simulation without preparation record)")
+            }
         }
         self.run = r.clone();
         fmi2OK

@@ -38,15 +38,19 @@ pub enum Cat {
 
 /// Enabled when debug logging is off: the status categories (a master must hear why a call
 /// failed). `fmi2SetDebugLogging` can still switch them off by name.
-const DEFAULT_MASK: u32 = (1 << Cat::Warning as u32) | (1 << Cat::Discard as u32) | (1 << Cat::Error as u32) | (1 << Cat::Fatal as u32);
+const DEFAULT_MASK: u32 =
+    (1 << Cat::Warning as u32) | (1 << Cat::Discard as u32) | (1 << Cat::Error as u32) | (1 << Cat::Fatal as u32);
 const ALL_MASK: u32 = (1 << LOG_CATEGORIES.len()) - 1;
+
+/// A Rust message receiver: (status, category, message).
+pub type RustSink = Box<dyn Fn(fmi2Status, &str, &str) + Send>;
 
 /// Where messages go.
 pub enum Sink {
     /// The master's C logger (may be NULL: then nothing is logged).
     C { logger: fmi2CallbackLogger, env: fmi2ComponentEnvironment },
     /// A Rust closure (status, category, message), for in-process Rust users and tests.
-    Rust(Box<dyn Fn(fmi2Status, &str, &str) + Send>),
+    Rust(RustSink),
 }
 
 /// The logger of one instance.

@@ -184,7 +184,19 @@ fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
             *c = r.u64()?;
         }
         Some(SimSnapshot {
-            state: State { t, x, v, a, eas, prev_force, reactions, strain_energy, inputs: s_inputs, inputs_prev, h_next },
+            state: State {
+                t,
+                x,
+                v,
+                a,
+                eas,
+                prev_force,
+                reactions,
+                strain_energy,
+                inputs: s_inputs,
+                inputs_prev,
+                h_next,
+            },
             counters,
         })
     } else {
@@ -195,7 +207,18 @@ fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
     if !all_finite {
         return Err("corrupted state: non-finite time, parameter or input".into());
     }
-    let run = Run { mode, setup_done, start_time, stop_time, params, inputs, static_time, last_successful_time, terminated, prepared };
+    let run = Run {
+        mode,
+        setup_done,
+        start_time,
+        stop_time,
+        params,
+        inputs,
+        static_time,
+        last_successful_time,
+        terminated,
+        prepared,
+    };
     Ok(Snapshot { run, sim })
 }
 
@@ -226,7 +249,9 @@ pub fn decode(b: &[u8], guid: &str) -> Result<Snapshot, String> {
     let mut r = Rd { b, p: 12 };
     let version = r.u32()?;
     if version != FORMAT_VERSION {
-        return Err(format!("state format version {version} is not supported (this FMU reads version {FORMAT_VERSION})"));
+        return Err(format!(
+            "state format version {version} is not supported (this FMU reads version {FORMAT_VERSION})"
+        ));
     }
     let total = r.u64()?;
     if total != b.len() as u64 {

@@ -255,9 +255,27 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
         match m {
             MaterialSpec::Isotropic { e, nu, rho } => {
                 let p = format!("{base}/isotropic");
-                c.push(real(format!("materials.{seg}.E"), format!("{p}/E"), *e, Some("Pa"), format!("Young's modulus of material {mname}")));
-                c.push(real(format!("materials.{seg}.nu"), format!("{p}/nu"), *nu, None, format!("Poisson ratio of material {mname}")));
-                c.push(real(format!("materials.{seg}.rho"), format!("{p}/rho"), *rho, Some("kg/m3"), format!("density of material {mname}")));
+                c.push(real(
+                    format!("materials.{seg}.E"),
+                    format!("{p}/E"),
+                    *e,
+                    Some("Pa"),
+                    format!("Young's modulus of material {mname}"),
+                ));
+                c.push(real(
+                    format!("materials.{seg}.nu"),
+                    format!("{p}/nu"),
+                    *nu,
+                    None,
+                    format!("Poisson ratio of material {mname}"),
+                ));
+                c.push(real(
+                    format!("materials.{seg}.rho"),
+                    format!("{p}/rho"),
+                    *rho,
+                    Some("kg/m3"),
+                    format!("density of material {mname}"),
+                ));
             }
             MaterialSpec::Orthotropic { e, nu, g, rho } => {
                 let p = format!("{base}/orthotropic");
@@ -265,25 +283,73 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
                 let nn = ["nu_xy", "nu_xz", "nu_yz"];
                 let gn = ["G_xy", "G_xz", "G_yz"];
                 for k in 0..3 {
-                    c.push(real(format!("materials.{seg}.E[{}]", k + 1), format!("{p}/E/{k}"), e[k], Some("Pa"), format!("{} of material {mname}", en[k])));
+                    c.push(real(
+                        format!("materials.{seg}.E[{}]", k + 1),
+                        format!("{p}/E/{k}"),
+                        e[k],
+                        Some("Pa"),
+                        format!("{} of material {mname}", en[k]),
+                    ));
                 }
                 for k in 0..3 {
-                    c.push(real(format!("materials.{seg}.nu[{}]", k + 1), format!("{p}/nu/{k}"), nu[k], None, format!("{} of material {mname}", nn[k])));
+                    c.push(real(
+                        format!("materials.{seg}.nu[{}]", k + 1),
+                        format!("{p}/nu/{k}"),
+                        nu[k],
+                        None,
+                        format!("{} of material {mname}", nn[k]),
+                    ));
                 }
                 for k in 0..3 {
-                    c.push(real(format!("materials.{seg}.G[{}]", k + 1), format!("{p}/G/{k}"), g[k], Some("Pa"), format!("{} of material {mname}", gn[k])));
+                    c.push(real(
+                        format!("materials.{seg}.G[{}]", k + 1),
+                        format!("{p}/G/{k}"),
+                        g[k],
+                        Some("Pa"),
+                        format!("{} of material {mname}", gn[k]),
+                    ));
                 }
-                c.push(real(format!("materials.{seg}.rho"), format!("{p}/rho"), *rho, Some("kg/m3"), format!("density of material {mname}")));
+                c.push(real(
+                    format!("materials.{seg}.rho"),
+                    format!("{p}/rho"),
+                    *rho,
+                    Some("kg/m3"),
+                    format!("density of material {mname}"),
+                ));
             }
         }
     }
     for (i, l) in scene.layers.iter().enumerate() {
-        c.push(real(format!("layers[{}].thickness", i + 1), format!("/layers/{i}/thickness"), l.thickness, Some("m"), format!("thickness of layer {}", i + 1)));
-        c.push(real(format!("layers[{}].angle", i + 1), format!("/layers/{i}/angle_deg"), l.angle_deg, Some("deg"), format!("fiber angle of layer {} about the normal", i + 1)));
+        c.push(real(
+            format!("layers[{}].thickness", i + 1),
+            format!("/layers/{i}/thickness"),
+            l.thickness,
+            Some("m"),
+            format!("thickness of layer {}", i + 1),
+        ));
+        c.push(real(
+            format!("layers[{}].angle", i + 1),
+            format!("/layers/{i}/angle_deg"),
+            l.angle_deg,
+            Some("deg"),
+            format!("fiber angle of layer {} about the normal", i + 1),
+        ));
     }
-    c.push(real("structural_damping".into(), "/structural_damping".into(), scene.structural_damping, Some("s"), "Kelvin-Voigt structural damping coefficient".into()));
+    c.push(real(
+        "structural_damping".into(),
+        "/structural_damping".into(),
+        scene.structural_damping,
+        Some("s"),
+        "Kelvin-Voigt structural damping coefficient".into(),
+    ));
     for k in 0..3 {
-        c.push(real(format!("gravity[{}]", k + 1), format!("/gravity/{k}"), scene.gravity[k], Some("m/s2"), format!("gravity acceleration, {} component", ["x", "y", "z"][k])));
+        c.push(real(
+            format!("gravity[{}]", k + 1),
+            format!("/gravity/{k}"),
+            scene.gravity[k],
+            Some("m/s2"),
+            format!("gravity acceleration, {} component", ["x", "y", "z"][k]),
+        ));
     }
     c.push(Candidate {
         name: "load_scale".into(),
@@ -295,33 +361,108 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
         description: "factor on the scene's own loads (not gravity, not the inputs); tunable".into(),
     });
     for (i, m) in scene.point_masses.iter().enumerate() {
-        c.push(real(format!("point_masses[{}].mass", i + 1), format!("/point_masses/{i}/mass"), m.mass, Some("kg"), format!("point mass on each node of set {}", m.set)));
+        c.push(real(
+            format!("point_masses[{}].mass", i + 1),
+            format!("/point_masses/{i}/mass"),
+            m.mass,
+            Some("kg"),
+            format!("point mass on each node of set {}", m.set),
+        ));
     }
     for (i, s) in scene.springs.iter().enumerate() {
         for k in 0..3 {
-            c.push(real(format!("springs[{}].stiffness[{}]", i + 1, k + 1), format!("/springs/{i}/stiffness/{k}"), s.stiffness[k], Some("N/m"), format!("spring stiffness on set {}, axis {}", s.set, k + 1)));
+            c.push(real(
+                format!("springs[{}].stiffness[{}]", i + 1, k + 1),
+                format!("/springs/{i}/stiffness/{k}"),
+                s.stiffness[k],
+                Some("N/m"),
+                format!("spring stiffness on set {}, axis {}", s.set, k + 1),
+            ));
         }
         for k in 0..3 {
-            c.push(real(format!("springs[{}].damping[{}]", i + 1, k + 1), format!("/springs/{i}/damping/{k}"), s.damping[k], Some("N.s/m"), format!("spring damping on set {}, axis {}", s.set, k + 1)));
+            c.push(real(
+                format!("springs[{}].damping[{}]", i + 1, k + 1),
+                format!("/springs/{i}/damping/{k}"),
+                s.damping[k],
+                Some("N.s/m"),
+                format!("spring damping on set {}, axis {}", s.set, k + 1),
+            ));
         }
     }
     match &scene.analysis {
         AnalysisSpec::Dynamic(d) => {
             let p = "/analysis/dynamic";
             let it = &d.integrator;
-            c.push(real("analysis.dt".into(), format!("{p}/dt"), d.dt, Some("s"), "internal (largest) time step of the integrator".into()));
-            c.push(real("analysis.alpha".into(), format!("{p}/integrator/alpha"), it.alpha, None, "HHT alpha in [-1/3, 0]".into()));
-            c.push(real("analysis.reltol".into(), format!("{p}/integrator/reltol"), it.reltol, None, "Newton relative tolerance".into()));
-            c.push(real("analysis.abstol".into(), format!("{p}/integrator/abstol"), it.abstol, None, "Newton absolute tolerance (residual N, acceleration correction m/s2)".into()));
-            c.push(integer("analysis.max_iterations".into(), format!("{p}/integrator/max_iterations"), it.max_iterations, "Newton iterations per step before a cut-back".into()));
-            c.push(real("analysis.min_step".into(), format!("{p}/integrator/min_step"), it.min_step, Some("s"), "smallest step the cut-back may reach".into()));
+            c.push(real(
+                "analysis.dt".into(),
+                format!("{p}/dt"),
+                d.dt,
+                Some("s"),
+                "internal (largest) time step of the integrator".into(),
+            ));
+            c.push(real(
+                "analysis.alpha".into(),
+                format!("{p}/integrator/alpha"),
+                it.alpha,
+                None,
+                "HHT alpha in [-1/3, 0]".into(),
+            ));
+            c.push(real(
+                "analysis.reltol".into(),
+                format!("{p}/integrator/reltol"),
+                it.reltol,
+                None,
+                "Newton relative tolerance".into(),
+            ));
+            c.push(real(
+                "analysis.abstol".into(),
+                format!("{p}/integrator/abstol"),
+                it.abstol,
+                None,
+                "Newton absolute tolerance (residual N, acceleration correction m/s2)".into(),
+            ));
+            c.push(integer(
+                "analysis.max_iterations".into(),
+                format!("{p}/integrator/max_iterations"),
+                it.max_iterations,
+                "Newton iterations per step before a cut-back".into(),
+            ));
+            c.push(real(
+                "analysis.min_step".into(),
+                format!("{p}/integrator/min_step"),
+                it.min_step,
+                Some("s"),
+                "smallest step the cut-back may reach".into(),
+            ));
         }
         AnalysisSpec::Static(s) => {
             let p = "/analysis/static";
-            c.push(integer("analysis.load_steps".into(), format!("{p}/load_steps"), s.load_steps, "number of load increments".into()));
-            c.push(integer("analysis.max_iterations".into(), format!("{p}/max_iterations"), s.max_iterations, "Newton iterations per increment".into()));
-            c.push(real("analysis.tolerance".into(), format!("{p}/tolerance"), s.tolerance, None, "relative residual tolerance".into()));
-            c.push(real("analysis.min_increment".into(), format!("{p}/min_increment"), s.min_increment, None, "smallest load increment of the cut-back".into()));
+            c.push(integer(
+                "analysis.load_steps".into(),
+                format!("{p}/load_steps"),
+                s.load_steps,
+                "number of load increments".into(),
+            ));
+            c.push(integer(
+                "analysis.max_iterations".into(),
+                format!("{p}/max_iterations"),
+                s.max_iterations,
+                "Newton iterations per increment".into(),
+            ));
+            c.push(real(
+                "analysis.tolerance".into(),
+                format!("{p}/tolerance"),
+                s.tolerance,
+                None,
+                "relative residual tolerance".into(),
+            ));
+            c.push(real(
+                "analysis.min_increment".into(),
+                format!("{p}/min_increment"),
+                s.min_increment,
+                None,
+                "smallest load increment of the cut-back".into(),
+            ));
         }
     }
     c
@@ -383,8 +524,16 @@ impl Table {
         if !(step_size.is_finite() && step_size > 0.0) {
             return Err(TableError(format!("scene field `fmi.step_size`: value {step_size} must be finite and > 0")));
         }
-        let mut t = Table { vars: Vec::new(), params: Vec::new(), inputs: Vec::new(), outputs: Vec::new(), is_static, stop_time, step_size };
-        let mut push = |t: &mut Table, v: Variable| -> Result<usize, TableError> {
+        let mut t = Table {
+            vars: Vec::new(),
+            params: Vec::new(),
+            inputs: Vec::new(),
+            outputs: Vec::new(),
+            is_static,
+            stop_time,
+            step_size,
+        };
+        let push = |t: &mut Table, v: Variable| -> Result<usize, TableError> {
             if let Some(o) = t.vars.iter().find(|o| o.name == v.name) {
                 return Err(TableError(format!(
                     "two FMU variables would be named '{}' ({} and {}): rename the scene's input or output",
@@ -408,7 +557,11 @@ impl Table {
                 variability: Variability::Continuous,
                 start: None,
                 unit: Some("s"),
-                description: if is_static { "simulation time (the static solution holds for all times)".into() } else { "simulation time".into() },
+                description: if is_static {
+                    "simulation time (the static solution holds for all times)".into()
+                } else {
+                    "simulation time".into()
+                },
                 role: Role::Time,
             },
         )?;
@@ -448,7 +601,9 @@ impl Table {
                     description: match kind {
                         InputKind::Force => "force added to a nodal load (zero-order hold over each step)".into(),
                         InputKind::Moment => "moment added to a nodal couple (zero-order hold over each step)".into(),
-                        InputKind::Translation => "translation added to a prescribed motion (linear over each step)".into(),
+                        InputKind::Translation => {
+                            "translation added to a prescribed motion (linear over each step)".into()
+                        }
                         InputKind::Angle => "angle added to a prescribed rotation (linear over each step)".into(),
                     },
                     role: Role::Input(i),
@@ -467,7 +622,20 @@ impl Table {
                     variability: Variability::Continuous,
                     start: None,
                     unit: output_unit(o.quantity),
-                    description: format!("{:?}", o.quantity).to_lowercase(),
+                    description: {
+                        let q = format!("{:?}", o.quantity).to_lowercase();
+                        let spec = scene.outputs.get(i);
+                        let of = match spec {
+                            Some(s) if s.set.is_some() => format!(" of node set {}", s.set.as_deref().unwrap_or("")),
+                            Some(s) if s.constraint.is_some() => {
+                                format!(" of constraint {}", s.constraint.as_deref().unwrap_or(""))
+                            }
+                            _ => String::new(),
+                        };
+                        let comp =
+                            spec.and_then(|s| s.component.as_deref()).map(|c| format!(", {c}")).unwrap_or_default();
+                        format!("{q}{of}{comp}")
+                    },
                     role: Role::Output(i),
                 },
             )?;

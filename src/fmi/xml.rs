@@ -8,7 +8,11 @@ use crate::scene::Scene;
 /// keys, shortest round-trip numbers), formatted as a UUID (version 8, "custom"). The binary
 /// recomputes it from the scene it finds in `resources/`, so XML, scene and library agree.
 pub fn guid(scene_json: &serde_json::Value) -> String {
-    let text = format!("ancf-shell FMU {}\n{}", env!("CARGO_PKG_VERSION"), serde_json::to_string(scene_json).unwrap_or_default());
+    let text = format!(
+        "ancf-shell FMU {}\n{}",
+        env!("CARGO_PKG_VERSION"),
+        serde_json::to_string(scene_json).unwrap_or_default()
+    );
     let mut d = super::hash::sha256(text.as_bytes());
     d[6] = (d[6] & 0x0f) | 0x80;
     d[8] = (d[8] & 0x3f) | 0x80;

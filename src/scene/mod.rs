@@ -66,6 +66,11 @@ pub struct Scene {
     #[serde(default)]
     pub outputs: Vec<OutputSpec>,
     pub analysis: AnalysisSpec,
+    /// Accuracy preset (`coarse`, `standard`, `fine`): fills the solver tolerances, static
+    /// load steps and Jacobian policy that the scene leaves unset (see docs/study.md for the
+    /// measured error and cost, and the mesh and step-size guidance that goes with each).
+    #[serde(default)]
+    pub fidelity: Option<Fidelity>,
     /// Threads for the element loop (1..=64; used on meshes of 256+ elements). An FMU stays on
     /// one thread unless the scene asks for more; threads never outlive an evaluation.
     #[serde(default = "one_usize")]
@@ -517,6 +522,57 @@ fn def_min_inc() -> f64 {
     1e-6
 }
 
+/// Accuracy presets measured in docs/study.md (about 10 %, 1 % and 0.1 % on the tip
+/// displacement with the recommended mesh).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Fidelity {
+    Coarse,
+    Standard,
+    Fine,
+}
+
+impl Fidelity {
+    /// (static tolerance, static load steps, dynamic reltol, Jacobian policy)
+    fn settings(self) -> (f64, usize, f64, &'static str) {
+        match self {
+            Fidelity::Coarse => (1e-4, 1, 1e-2, "reuse"),
+            Fidelity::Standard => (1e-6, 2, 1e-4, "once_per_step"),
+            Fidelity::Fine => (1e-10, 5, 1e-6, "once_per_step"),
+        }
+    }
+}
+
+/// Fills the preset's values into the fields the document leaves unset.
+fn apply_fidelity(value: &mut serde_json::Value) -> Result<(), SceneError> {
+    let Some(f) = value.get("fidelity").filter(|f| !f.is_null()) else { return Ok(()) };
+    let fid: Fidelity = serde_json::from_value(f.clone()).map_err(|_| {
+        SceneError::new("fidelity", format!("value {f} is not allowed: must be \"coarse\", \"standard\" or \"fine\""))
+    })?;
+    let (stol, steps, reltol, jac) = fid.settings();
+    let fill = |obj: &mut serde_json::Value, key: &str, v: serde_json::Value| {
+        if let Some(m) = obj.as_object_mut() {
+            m.entry(key.to_string()).or_insert(v);
+        }
+    };
+    if let Some(a) = value.get_mut("analysis") {
+        if let Some(st) = a.get_mut("static") {
+            fill(st, "tolerance", stol.into());
+            fill(st, "load_steps", steps.into());
+        }
+        if let Some(d) = a.get_mut("dynamic") {
+            if d.get("integrator").is_none() {
+                fill(d, "integrator", serde_json::json!({}));
+            }
+            if let Some(i) = d.get_mut("integrator") {
+                fill(i, "reltol", reltol.into());
+                fill(i, "jacobian", jac.into());
+            }
+        }
+    }
+    Ok(())
+}
+
 /// FMU exposure of a scene: which parameters the FMU has (inputs come from the loads'
 /// `inputs` and the motions' `translation_inputs`/`angle_input`; outputs from `outputs`).
 /// See docs/fmi.md.
@@ -543,7 +599,8 @@ impl Scene {
     }
 
     /// Builds a scene from a JSON value (after overrides) and validates it.
-    pub fn from_value(value: serde_json::Value) -> Result<Scene, SceneError> {
+    pub fn from_value(mut value: serde_json::Value) -> Result<Scene, SceneError> {
+        apply_fidelity(&mut value)?;
         let scene: Scene = serde_json::from_value(value).map_err(|e| SceneError::new("", format!("{e}")))?;
         scene.validate()?;
         Ok(scene)

@@ -1,0 +1,235 @@
+//! The FMU instance through its Rust API (no C ABI): state machine, variable table, FMU
+//! states and their serialization, step failure. The C ABI is tested by c_tests/harness.c and
+//! the fmpy tests in tests/fmu/ (tests/fmu/run.sh).
+
+use ancf_shell::fmi::types::*;
+use ancf_shell::fmi::vars::Causality;
+use ancf_shell::fmi::{describe, Instance, Logger, Mode, Sink};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+const ISO: &str = "fmu/scenes/iso_plate.json";
+
+fn resources(scene: &str, tag: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fmi-{tag}")).join("resources");
+    std::fs::create_dir_all(&dir).unwrap();
+    let name = Path::new(scene).file_name().unwrap();
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join(scene), dir.join(name)).unwrap();
+    dir
+}
+
+type Log = Arc<Mutex<Vec<(fmi2Status, String, String)>>>;
+
+fn instance(scene: &str, tag: &str) -> (Instance, Log) {
+    let log: Log = Arc::default();
+    let l = log.clone();
+    let sink = Sink::Rust(Box::new(move |s, c, m| l.lock().unwrap().push((s, c.to_string(), m.to_string()))));
+    let dir = resources(scene, tag);
+    let inst = Instance::new(Logger::new(sink, tag, false), &dir, None, None).unwrap();
+    (inst, log)
+}
+
+fn last(log: &Log) -> String {
+    log.lock().unwrap().last().map(|m| m.2.clone()).unwrap_or_default()
+}
+
+fn vr(i: &Instance, name: &str) -> u32 {
+    i.table.by_name(name).unwrap_or_else(|| panic!("no variable {name}")).vr
+}
+
+fn init(i: &mut Instance) {
+    assert_eq!(i.setup_experiment(None, 0.0, None), fmi2OK);
+    assert_eq!(i.enter_initialization_mode(), fmi2OK);
+    assert_eq!(i.exit_initialization_mode(), fmi2OK);
+}
+
+fn steps(i: &mut Instance, k0: usize, n: usize, h: f64, out: u32) -> Vec<f64> {
+    (k0..k0 + n)
+        .map(|k| {
+            let tc = k as f64 * h;
+            assert_eq!(i.do_step(tc, (k + 1) as f64 * h - tc), fmi2OK);
+            let mut z = [0.0];
+            assert_eq!(i.get_real(&[out], &mut z), fmi2OK);
+            z[0]
+        })
+        .collect()
+}
+
+#[test]
+fn table_and_model_description_agree() {
+    for scene in ["fmu/scenes/iso_plate.json", "fmu/scenes/ort_cylinder.json", "fmu/scenes/ort_cylinder_static.json"] {
+        let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(scene)).unwrap();
+        let (sc, _, table, guid) = describe(&text).unwrap();
+        let xml = ancf_shell::fmi::xml::model_description(&sc, &table, &guid);
+        assert!(xml.contains(&format!("guid=\"{guid}\"")));
+        for v in &table.vars {
+            let needle =
+                format!("name=\"{}\" valueReference=\"{}\" causality=\"{}\"", v.name, v.vr, v.causality.as_str());
+            assert!(xml.contains(&needle), "{scene}: {needle}");
+        }
+        assert_eq!(table.vars[0].name, "time");
+        assert!(table.vars.iter().any(|v| v.causality == Causality::Output));
+        // the GUID is a function of the content
+        assert_eq!(describe(&text).unwrap().3, guid);
+        let changed = text.replacen("\"description\": \"", "\"description\": \"x", 1);
+        assert_ne!(describe(&changed).unwrap().3, guid);
+    }
+}
+
+#[test]
+fn golden_first_steps_and_state_round_trip() {
+    let (mut i, _) = instance(ISO, "state");
+    init(&mut i);
+    let z = vr(&i, "tip.z");
+    let first = steps(&mut i, 0, 5, 1e-3, z);
+    assert!((first[0] - (-0.0001836)).abs() < 5e-5);
+    let snap = i.snapshot();
+    let bytes = i.serialize(&snap);
+    let a = steps(&mut i, 5, 5, 1e-3, z);
+    assert_eq!(i.restore(&snap), fmi2OK);
+    let b = steps(&mut i, 5, 5, 1e-3, z);
+    assert_eq!(a, b);
+    // through bytes into a fresh instance
+    let (mut j, _) = instance(ISO, "fresh");
+    let s2 = j.deserialize(&bytes).unwrap();
+    assert_eq!(s2, snap);
+    assert_eq!(j.restore(&s2), fmi2OK);
+    assert_eq!(j.mode(), Mode::StepComplete);
+    assert_eq!(steps(&mut j, 5, 5, 1e-3, z), a);
+    // reset gives a fresh instance
+    assert_eq!(i.reset(), fmi2OK);
+    init(&mut i);
+    assert_eq!(steps(&mut i, 0, 5, 1e-3, z), first);
+}
+
+#[test]
+fn damaged_states_are_refused() {
+    let (mut i, log) = instance(ISO, "damaged");
+    init(&mut i);
+    let snap = i.snapshot();
+    let bytes = i.serialize(&snap);
+    for k in [0, 13, 20, 40, bytes.len() / 2, bytes.len() - 1] {
+        let mut b = bytes.clone();
+        b[k] ^= 0x20;
+        assert!(i.deserialize(&b).is_err(), "flipped byte {k}");
+        assert_eq!(i.reset(), fmi2OK);
+    }
+    for n in [0, 10, 60, bytes.len() - 1] {
+        assert!(i.deserialize(&bytes[..n]).is_err(), "truncated to {n}");
+        assert!(!last(&log).is_empty());
+        i.reset();
+    }
+    let mut longer = bytes.clone();
+    longer.push(0);
+    assert!(i.deserialize(&longer).is_err());
+}
+
+#[test]
+fn state_machine_and_values() {
+    let (mut i, log) = instance(ISO, "machine");
+    let z = vr(&i, "tip.z");
+    let scale = vr(&i, "load_scale");
+    assert_eq!(i.do_step(0.0, 1e-3), fmi2Error);
+    assert!(last(&log).contains("not allowed"));
+    assert_eq!(i.mode(), Mode::Error);
+    assert_eq!(i.reset(), fmi2OK);
+    assert_eq!(i.set_real(&[scale], &[2.0]), fmi2OK); // before setup: lenient
+    assert_eq!(i.set_real(&[scale], &[f64::NAN]), fmi2Discard);
+    init(&mut i);
+    let mut v = [0.0];
+    assert_eq!(i.get_real(&[scale], &mut v), fmi2OK);
+    assert_eq!(v[0], 2.0);
+    assert_eq!(i.set_real(&[z], &[1.0]), fmi2Error);
+    assert!(last(&log).contains("output"));
+    i.reset();
+    init(&mut i);
+    assert_eq!(i.get_real(&[9999], &mut v), fmi2Error);
+    assert!(last(&log).contains("9999"));
+    i.reset();
+    init(&mut i);
+    assert_eq!(i.do_step(0.5, 1e-3), fmi2Error);
+    i.reset();
+    init(&mut i);
+    assert_eq!(i.terminate(), fmi2OK);
+    assert_eq!(i.get_real(&[z], &mut v), fmi2OK);
+    assert_eq!(i.do_step(0.0, 1e-3), fmi2Error);
+}
+
+#[test]
+fn impossible_step_is_discarded_with_terminated() {
+    let (mut i, log) = instance(ISO, "discard");
+    let set = |i: &mut Instance, name: &str, v: f64| {
+        let r = vr(i, name);
+        let s = if i.table.vars[r as usize].ty == ancf_shell::fmi::vars::VarType::Integer {
+            i.set_integer(&[r], &[v as i32])
+        } else {
+            i.set_real(&[r], &[v])
+        };
+        assert_eq!(s, fmi2OK, "{name}");
+    };
+    set(&mut i, "analysis.max_iterations", 1.0);
+    set(&mut i, "analysis.min_step", 2e-4);
+    set(&mut i, "load_scale", 1000.0);
+    init(&mut i);
+    let z = vr(&i, "tip.z");
+    assert_eq!(i.do_step(0.0, 1e-3), fmi2Discard);
+    assert!(last(&log).contains("could not be completed"));
+    let mut t = -1.0;
+    let mut term = 0;
+    assert_eq!(i.get_real_status(fmi2LastSuccessfulTime, &mut t), fmi2OK);
+    assert_eq!(i.get_boolean_status(fmi2Terminated, &mut term), fmi2OK);
+    assert_eq!((t, term), (0.0, 1));
+    let mut v = [f64::NAN];
+    assert_eq!(i.get_real(&[z], &mut v), fmi2OK);
+    assert!(v[0].is_finite());
+    assert_eq!(i.mode(), Mode::StepFailed);
+    assert_eq!(i.terminate(), fmi2OK);
+}
+
+#[test]
+fn static_scene_solves_at_initialization() {
+    let (mut i, _) = instance("fmu/scenes/iso_plate_static.json", "static");
+    init(&mut i);
+    let z = vr(&i, "tip.z");
+    let mut a = [0.0];
+    i.get_real(&[z], &mut a);
+    assert!(a[0] < -0.5, "static deflection {}", a[0]);
+    assert_eq!(i.do_step(0.0, 0.5), fmi2OK);
+    let mut b = [0.0];
+    i.get_real(&[z], &mut b);
+    assert_eq!(a, b);
+    assert_eq!(i.time(), 0.5);
+}
+
+/// With `jacobian: reuse` the integrator keeps a factorization across steps, which an FMU
+/// state cannot carry (the core exposes no way to drop it): a restored state continues with the
+/// matrix the instance has at hand, so the continuation agrees with the original run to the
+/// Newton tolerance, not to the bit. This measures it.
+#[test]
+fn state_restore_with_jacobian_reuse() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fmi-reuse").join("resources");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes/ort_cylinder.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["analysis"]["dynamic"]["integrator"]["jacobian"] = serde_json::json!("reuse");
+    std::fs::write(dir.join("ort_cylinder.json"), serde_json::to_string(&v).unwrap()).unwrap();
+    let mk = || {
+        Instance::new(Logger::new(Sink::C { logger: None, env: std::ptr::null_mut() }, "r", false), &dir, None, None)
+            .unwrap()
+    };
+    let mut i = mk();
+    init(&mut i);
+    let z = vr(&i, "tip.z");
+    steps(&mut i, 0, 5, 2e-3, z);
+    let snap = i.snapshot();
+    let a = steps(&mut i, 5, 10, 2e-3, z);
+    assert_eq!(i.restore(&snap), fmi2OK);
+    let b = steps(&mut i, 5, 10, 2e-3, z);
+    let mut j = mk();
+    assert_eq!(j.restore(&snap), fmi2OK);
+    let c = steps(&mut j, 5, 10, 2e-3, z);
+    let d = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+    println!("jacobian reuse: restored in the same instance {:.2e} m, in a fresh one {:.2e} m", d(&a, &b), d(&a, &c));
+    assert!(d(&a, &b) < 1e-9 && d(&a, &c) < 1e-9);
+}
