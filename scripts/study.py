@@ -50,6 +50,7 @@ LAM_DYN = f"{SCENES}/ort_cylinder.json"
 ANSYS = -0.80207          # ANSYS 64x64 SHELL181 tip uz of the static laminate (m)
 ISO_END = -0.643744       # golden Iso tip z at 4 s (the damped end state; 4x4 mesh)
 T_SWEEP = 1.0             # simulated time of every dynamic sweep run (s)
+OUT_DT = 0.04             # row interval of the dynamic sweep runs (s): a multiple of every dt swept
 LEVELS = (0.10, 0.01, 0.001)
 INT = "analysis.dynamic.integrator"
 
@@ -198,7 +199,7 @@ def dyn(family, dt, reltol, jac, extra=None, t_end=T_SWEEP):
     s = {}
     if family == "hht":
         s[INT] = {}
-    s.update({"analysis.dynamic.t_end": t_end, "analysis.dynamic.dt": dt,
+    s.update({"analysis.dynamic.t_end": t_end, "analysis.dynamic.dt": dt, "analysis.dynamic.output_interval": OUT_DT,
               f"{INT}.reltol": reltol, f"{INT}.jacobian": jac})
     s.update({f"{INT}.{k}": v for k, v in (extra or {}).items()})
     return s

@@ -15,9 +15,8 @@ from fmpy.fmi2 import FMU2Slave
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUNDLED = sorted((ROOT / "fmu" / "scenes").glob("*.json"))
 TEST_SCENES = sorted((pathlib.Path(__file__).parent / "scenes").glob("*.json"))
-GOLDEN = ROOT.parent / "shared" / "reference" / "chrono"
-if not GOLDEN.is_dir():
-    GOLDEN = ROOT / "tests" / "data" / "chrono"
+# the committed copy of ../shared/reference/chrono (Chrono's golden data, BSD-3)
+GOLDEN = ROOT / "tests" / "data" / "chrono"
 
 
 def cli_path():
