@@ -33,6 +33,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = ROOT / "target" / "release" / "ancf-shell"
@@ -66,7 +67,7 @@ RE_WALL = re.compile(r"^wall time\s+([\d.]+) s", re.M)
 class Runner:
     """Runs the CLI with --set overrides; median-of-N timing; optional JSON cache of results."""
 
-    def __init__(self, tmp, cache=None, reps=3, long_run=8.0, timeout=300.0, log=True):
+    def __init__(self, tmp, cache=None, reps=3, long_run=5.0, timeout=300.0, log=True):
         self.tmp = Path(tmp)
         self.cache_path = Path(cache) if cache else None
         self.cache = {}
@@ -75,6 +76,7 @@ class Runner:
         self.reps, self.long_run, self.timeout, self.log = reps, long_run, timeout, log
         self.count = 0
         self.used = set()
+        self.fresh = 0
 
     def save(self):
         if self.cache_path:
@@ -93,6 +95,7 @@ class Runner:
             return hit
         csv = self.tmp / f"run{self.count}.csv"
         self.count += 1
+        self.fresh += 1
         cmd = [str(BIN), "run", scene, "--quiet", "--out", str(csv)]
         cmd += [f"--set={k}={json.dumps(v)}" for k, v in sets.items()]
         walls, res = [], {"ok": False, "error": "", "sets": sets, "scene": scene, "long": False}
@@ -247,7 +250,7 @@ def study_static(R):
     ref = next(r["uz"] for r in rows if r["group"] == DEFAULT_EL and r["n"] == LAM_FINE)
     print("static laminate: Newton tolerance x load steps", flush=True)
     combos = [(n, ls, tol) for n in (8, 16) for ls in (1, 2, 5, 10) for tol in (1e-2, 1e-4, 1e-6, 1e-10)]
-    combos += [(32, 1, 1e-6), (32, 2, 1e-6), (64, 1, 1e-6)]
+    combos += [(4, 1, 1e-4), (4, 1, 1e-6), (32, 1, 1e-6), (32, 2, 1e-6), (32, 2, 1e-10), (64, 1, 1e-6)]
     solver = []
     for n, ls, tol in combos:
         s = {**lam_mesh(n), "analysis.static.load_steps": ls, "analysis.static.tolerance": tol}
@@ -324,9 +327,10 @@ def dyn_configs():
         c.append(("hht", 4, dt, 1e-6, "reuse", {}))
     # other meshes (compared against the 16x16 reference only)
     for n in (2, 8):
-        for dt in (1e-3, 5e-3, 1e-2):
+        for dt in (1e-3, 5e-3) + ((1e-2,) if n == 2 else ()):
             c.append(("hht", n, dt, 1e-4, "reuse", {}))
         c.append(("chrono", n, 1e-3, 1e-4, "once_per_step", {}))
+    c.append(("hht", 8, 5e-3, 1e-4, "once_per_step", {}))
     c.append(("hht", 8, 1e-2, 1e-2, "once_per_step", {}))
     return c
 
@@ -387,8 +391,15 @@ def study_dynamic(R):
         p = math.log2(pick[4] / pick[8] - 1)
         e16 = pick[8] / (2 ** p - 1)
         rich = dict(p=p, E16=e16, E8=pick[8] + e16, E4=pick[4] + e16, E32=e16 / 2 ** p)
-    g_vs_4t = float(np.max(np.abs(np.interp(gt[win], tt, tz) - gz[win])) / peak_gold)
-    info = dict(peak_gold=peak_gold, peak_ref=peak_ref, ref16=ref16, ref4t=ref4t, rich=rich, gold_vs_ref4t=g_vs_4t)
+    # the step controller's success count restarts at every output row: with rows every step (the
+    # default output_interval = dt) a step that was cut back never grows again
+    cfg = ("hht", 4, 2e-3, 1e-4, "once_per_step", {})
+    every_row = {k: v for k, v in dyn(cfg[0], *cfg[2:5]).items() if k != "analysis.dynamic.output_interval"}
+    rows_dt = R.run(ISO_DYN, {**plate_mesh(4), **every_row}, label="dyn-rows")
+    rows_40 = dyn_run(R, cfg)
+    g_vs_4t = float(np.max(np.abs(np.interp(tt, gt, gz) - tz)) / peak_4)
+    info = dict(peak_gold=peak_gold, peak_ref=peak_ref, ref16=ref16, ref4t=ref4t, rich=rich, gold_vs_ref4t=g_vs_4t,
+                rows_dt=rows_dt, rows_40=rows_40)
     return rows, info
 
 
@@ -401,9 +412,9 @@ def study_dynamic(R):
 # to 1, 2 or 5 x 10^k. The integrator is the solver's default HHT (alpha -0.05, consistent a0).
 PRESETS = {
     "coarse": dict(n=4, in_plane_points=2, thickness_points=2, ans=True, eas=True,
-                   static_tolerance=1e-4, load_steps=1, dt_per_period=50, reltol=1e-2, jacobian="reuse"),
+                   static_tolerance=1e-4, load_steps=1, dt_per_period=50, reltol=1e-2, jacobian="once_per_step"),
     "standard": dict(n=8, in_plane_points=2, thickness_points=2, ans=True, eas=True,
-                     static_tolerance=1e-6, load_steps=1, dt_per_period=100, reltol=1e-4, jacobian="reuse"),
+                     static_tolerance=1e-6, load_steps=1, dt_per_period=100, reltol=1e-4, jacobian="once_per_step"),
     "fine": dict(n=32, in_plane_points=2, thickness_points=2, ans=True, eas=True,
                  static_tolerance=1e-10, load_steps=2, dt_per_period=500, reltol=1e-6, jacobian="reuse"),
 }
@@ -527,6 +538,7 @@ def fig_convergence_laminate(rows):
         b.loglog(n, [abs(u - ANSYS) / abs(ANSYS) for u in uz], label=vname, **style)
     a.axhline(ANSYS, color="k", ls="--", lw=1, label="ANSYS 64x64 SHELL181: −0.80207 m")
     a.set_xscale("log", base=2)
+    a.set_xticks(LAM_MESHES + [LAM_FINE], [str(n) for n in LAM_MESHES + [LAM_FINE]])
     a.set_xlabel("elements per side n (n x n mesh)")
     a.set_ylabel("tip uz (m)")
     a.set_title("Static laminate: tip vertical displacement")
@@ -534,11 +546,12 @@ def fig_convergence_laminate(rows):
     a.legend(fontsize=8, loc="upper right")
     ans = [r for r in rows if r["group"] == "ANS off" and r["uz"] is not None]
     if ans:
-        a.text(0.02, 0.03, "ANS off (not shown): " + ", ".join(f"{r['uz']:.3f}" for r in ans) + " m",
+        a.text(0.03, 0.35, "ANS off (not shown): " + ", ".join(f"{r['uz']:.3f}" for r in ans) + " m",
                transform=a.transAxes, fontsize=7, color="C1")
     for lv in LEVELS:
         b.axhline(lv, color="grey", lw=0.6, ls=":")
     b.set_xscale("log", base=2)
+    b.set_xticks(LAM_MESHES + [LAM_FINE], [str(n) for n in LAM_MESHES + [LAM_FINE]])
     b.set_xlabel("elements per side n")
     b.set_ylabel("|uz − ANSYS| / |ANSYS|")
     b.set_title("Relative error against ANSYS")
@@ -560,6 +573,7 @@ def fig_convergence_iso(R):
             label="ancf-shell, static (ANS+EAS, 2x2x2)")
     ax.axhline(ISO_END, color="k", ls="--", lw=1, label="golden tip z at 4 s (4x4): −0.643744 m")
     ax.set_xscale("log", base=2)
+    ax.set_xticks([p[0] for p in pts], [str(p[0]) for p in pts])
     ax.set_xlabel("elements per side n (n x n mesh)")
     ax.set_ylabel("tip z (m)")
     ax.set_title("Isotropic plate, static: tip z against mesh")
@@ -569,6 +583,16 @@ def fig_convergence_iso(R):
     fig.savefig(FIG / "convergence_iso.png", dpi=130)
     plt.close(fig)
     return pts
+
+
+def _log_labels(axis):
+    """Plain labels on a log axis: decades and their 2 and 5 multiples."""
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+
+    def minor(v, _):
+        m = v / 10 ** math.floor(math.log10(v) + 1e-9)
+        return f"{v:g}" if round(m) in (2, 5) and abs(m - round(m)) < 1e-6 else ""
+    axis.set_minor_formatter(FuncFormatter(minor))
 
 
 def _pareto_panel(ax, groups, title, ylabel):
@@ -592,11 +616,13 @@ def _pareto_panel(ax, groups, title, ylabel):
         ax.plot(xs, ys, "k-", lw=1.2, alpha=0.7, label="Pareto front")
     for lv in LEVELS:
         ax.axhline(lv, color="grey", lw=0.6, ls=":")
+    _log_labels(ax.xaxis)
+    ax.tick_params(axis="x", which="minor", labelsize=7)
     ax.set_xlabel("wall time (s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6.5, framealpha=0.7)
 
 
 def fig_pareto_static(rows, solver):
@@ -671,7 +697,12 @@ def write_report(ctx):
     w(".venv/bin/python scripts/study.py")
     w("```")
     w("")
-    w(f"The last run took {ctx['elapsed'] / 60:.1f} min ({ctx['nruns']} distinct settings) on the machine below.")
+    if ctx["fresh"] >= ctx["nruns"]:
+        w(f"The last run took {ctx['elapsed'] / 60:.1f} min ({ctx['nruns']} distinct settings, all run afresh) on the "
+          "machine below.")
+    else:
+        w(f"The last run took {ctx['elapsed'] / 60:.1f} min, but took {ctx['nruns'] - ctx['fresh']} of its "
+          f"{ctx['nruns']} settings from a `--cache` file; a fresh run takes longer.")
     w("")
     # ---------------- summary
     w("## Summary")
@@ -691,8 +722,9 @@ def write_report(ctx):
         return "not reached" if p is None else f"{desc(p[2])}: {pct(p[1])}, {sec(p[0])}"
 
     for lv in LEVELS:
-        srows.append([pct(lv), rec(pts_sa, lv, static_desc, True), rec(pr, lv, dyn_desc)])
-    w(table(["level", f"static laminate vs ANSYS", f"Iso plate dynamic (0–{T_SWEEP:g} s) vs own 16x16"], srows))
+        srows.append([pct(lv), rec(pts_sa, lv, static_desc, True), rec(pg, lv, dyn_desc), rec(pr, lv, dyn_desc)])
+    w(table(["level", "static laminate vs ANSYS", f"Iso plate 4x4 (0–{T_SWEEP:g} s) vs golden",
+             f"Iso plate (0–{T_SWEEP:g} s) vs own 16x16"], srows))
     w("")
     for line in ctx["findings"]:
         w(f"- {line}")
@@ -717,9 +749,10 @@ def write_report(ctx):
     w(f"  load, α_d = 0.08 s). To keep the sweep affordable every sweep run simulates **0 to {T_SWEEP:g} s**, not")
     w(f"  the full 4 s: the window holds the first and largest swing (peak |tip z| {dinfo['peak_gold']:.4f} m at")
     w("  0.356 s) and the first rebound, where the errors are largest (Fig. 2 shows the full 4 s with the scene's")
-    w("  settings). Error = max over the record of |tip z − ref z|, divided by the reference's peak |tip z|. Rows")
-    w("  fall at multiples of dt, which are golden times for every dt of the sweep; the comparison interpolates")
-    w("  linearly all the same. Three references:")
+    w("  settings). Error = max over the rows of |tip z − ref z|, divided by the reference's peak |tip z|. Rows")
+    w(f"  every {OUT_DT * 1e3:g} ms (`output_interval` {OUT_DT:g}, a multiple of every dt swept, so every row is a golden time")
+    w(f"  and a row of every reference; {round(T_SWEEP / OUT_DT)} rows per run). The interval is not left at its default (= dt)")
+    w("  because of a step-controller issue (see the findings). Three references:")
     w("  - **Chrono's golden data** (`tests/data/chrono/UT_ANCFShellIso.txt`, 4x4 mesh): for 4x4 runs only;")
     w("  - a **time-converged 4x4** solution (default HHT, dt 0.25 ms, reltol 1e-8), for 4x4 runs: this isolates")
     w(f"    the time-integration and Newton error. The golden data itself is {pct(dinfo['gold_vs_ref4t'])} from it")
@@ -727,7 +760,9 @@ def write_report(ctx):
     w("  - **our own 16x16** solution at **dt 1 ms** (default HHT, reltol 1e-6, `reuse`), for every mesh: the golden")
     w("    data is for the 4x4 mesh only, so meshes other than 4x4 are compared with this reference, and its")
     w("    error for 4x4 runs includes the 4x4 mesh's own discretisation error. The 16x16 reference's time error")
-    w("    is that of dt 1 ms in the 4x4 time study (≈ 0.005 %); its mesh error is estimated below.")
+    same = find(drows, family="hht", n=4, dt=1e-3, reltol=1e-6, jac="reuse", extra={})
+    w(f"    is that of the same settings in the 4x4 time study ({pct(same['e_time']) if same else '—'}); its mesh error "
+      "is estimated below.")
     w(f"- **Integrators.** `chrono` = the scene's {FAMILIES['chrono']}, symmetric tangent, abstol 1e-6,")
     w(f"  max_iterations 100. `hht` = the solver's {FAMILIES['hht']}, exact tangent, abstol 1e-6,")
     w("  max_iterations 20 (`--set analysis.dynamic.integrator={}` before the other overrides). Swept: `dt`")
@@ -748,7 +783,7 @@ def write_report(ctx):
     w("")
     w("Fig. 5. Mesh convergence with the default element (2x2 in-plane Gauss points, 2 points through each ply,")
     w("ANS and EAS on) and with one element setting changed at a time; the scene's solver settings (5 load")
-    w("steps, tolerance 1e-10).")
+    w("steps, tolerance 1e-10). 64x64 was run for the default element only, to bound the study's runtime.")
     w("")
     tr = []
     for r in rows:
@@ -1004,19 +1039,52 @@ def findings(ctx):
         out.append(f"α = 0 with a consistent a0 is a bad pair: the undamped high modes the sudden load excites "
                    f"make Newton fail and the step controller cut back ({ca['res']['cutbacks']} cut-backs, "
                    f"{sec(ca['wall'])} against {sec(c1['wall'])}). Use α < 0 (the default −0.05) with it.")
-    bad = [r for r in drows if r["family"] == "chrono" and r["reltol"] == 1e-2 and r["dt"] >= 5e-3 and r["wall"]]
-    if bad and c1:
-        out.append(f"**Loose reltol with the Chrono settings at large steps is a trap:** reltol 1e-2 at dt ≥ 5 ms "
-                   f"takes {sec(min(r['wall'] for r in bad))}–{sec(max(r['wall'] for r in bad))} (hundreds of "
-                   f"cut-backs) instead of about {sec(c1['wall'])}.")
+    worst = None
+    for dt in (5e-3, 1e-2):
+        lo = find(drows, family="chrono", n=4, dt=dt, reltol=1e-2, jac="once_per_step", extra={})
+        hi = find(drows, family="chrono", n=4, dt=dt, reltol=1e-4, jac="once_per_step", extra={})
+        if lo and hi and lo["wall"] and hi["wall"] and (worst is None or lo["wall"] / hi["wall"] > worst[0]):
+            worst = (lo["wall"] / hi["wall"], lo, hi)
+    if worst and worst[0] > 1.5:
+        _, lo, hi = worst
+        out.append(f"**A loose reltol can cost time:** with the Chrono settings at dt {lo['dt'] * 1e3:g} ms, reltol "
+                   f"1e-2 took {lo['res']['steps']} steps ({lo['res']['cutbacks']} cut-backs, {sec(lo['wall'])}) "
+                   f"against {hi['res']['steps']} steps ({hi['res']['cutbacks']} cut-backs, {sec(hi['wall'])}) with "
+                   "1e-4: poorly converged steps make the following ones fail.")
+    a, b = dinfo["rows_dt"], dinfo["rows_40"]
+    if a["ok"] and b["ok"]:
+        out.append(f"**Solver issue found (step controller):** the count of good steps that lets a cut-back step "
+                   f"grow again restarts at every output row (`successes` is local to `advance()` in "
+                   f"`src/integrate/hht.rs`). With the default `output_interval` = dt, one cut-back therefore halves "
+                   f"the step for the rest of the run: 4x4, default HHT, dt 2 ms, 1 s took {a['steps']} steps "
+                   f"({a['cutbacks']} cut-back{'s' if a['cutbacks'] != 1 else ''}, {sec(a['wall'])}) with a row every "
+                   f"step, against {b['steps']} steps ({b['cutbacks']} cut-backs, {sec(b['wall'])}) with rows every "
+                   f"{OUT_DT * 1e3:g} ms. The FMU's communication step plays the same role. This study therefore "
+                   f"writes rows every {OUT_DT * 1e3:g} ms.")
+    big = [r for r in drows if r["family"] == "hht" and r["n"] == 4 and r["jac"] == "once_per_step" and r["reltol"] == 1e-4]
+    if big:
+        out.append("**Large nominal steps buy little:** Newton (20 iterations) fails at long steps and the step is cut back; "
+                   "4x4 default HHT, `once_per_step`: " + ", ".join(
+                       f"dt {r['dt'] * 1e3:g} ms → {r['res']['steps']} steps, {sec(r['wall'])}" for r in big if r["res"]["ok"])
+                   + f" for {T_SWEEP:g} s.")
     mesh = {r["n"]: r for r in drows if r["family"] == "hht" and r["dt"] == 1e-3 and r["jac"] == "reuse"
             and r["reltol"] == 1e-4 and not r["extra"]}
     if all(n in mesh for n in (2, 4, 8)):
+        h4 = [r for r in drows if r["family"] == "hht" and r["n"] == 4 and r["e_time"] is not None]
         out.append(f"**Dynamic error is mesh error:** against the 16x16 reference, 2x2 / 4x4 / 8x8 are "
-                   f"{pct(mesh[2]['e_ref'])} / {pct(mesh[4]['e_ref'])} / {pct(mesh[8]['e_ref'])} off, while dt, "
-                   f"reltol and the Jacobian mode move the 4x4 result by less than 0.1 % (default HHT). The "
-                   f"time step is not what limits accuracy here; `reuse` is usually the cheapest Jacobian mode "
-                   f"at small steps, and steps beyond a few ms are cut back to what Newton can do.")
+                   f"{pct(mesh[2]['e_ref'])} / {pct(mesh[4]['e_ref'])} / {pct(mesh[8]['e_ref'])} off, while with the "
+                   f"default HHT no dt (up to 20 ms), reltol or Jacobian mode of the sweep moves the 4x4 result by more "
+                   f"than {pct(max(r['e_time'] for r in h4))}. The time step is not what limits accuracy here.")
+    modes = []
+    for dt in (1e-3, 5e-3, 1e-2):
+        ws = {j: find(drows, family="hht", n=4, dt=dt, reltol=1e-4, jac=j, extra={})
+              for j in ("reuse", "once_per_step", "every_iteration")}
+        if all(v and v["wall"] for v in ws.values()):
+            modes.append(f"dt {dt * 1e3:g} ms: " + ", ".join(f"`{j}` {sec(v['wall'])}" for j, v in ws.items()))
+    if modes:
+        out.append("**Jacobian mode** (4x4, default HHT, reltol 1e-4): " + "; ".join(modes) + ". `reuse` pays at "
+                   "small steps, where the kept matrix stays good; at larger steps its stale matrix costs "
+                   "cut-backs; full Newton (`every_iteration`) pays for a factorisation per iteration.")
     return out
 
 
@@ -1029,9 +1097,9 @@ def preset_notes(ctx):
         "1e-10). One load step suffices for these cases; the increment control halves it automatically when an "
         "increment fails, so `load_steps` 1–2 is a safe default only for moderately nonlinear cases. Strongly "
         "nonlinear cases (snap-through, follower loads) may still need more steps set by hand.",
-        "Dynamic: the accuracy is governed by the mesh; the time step only needs to resolve the response "
-        "(T1/50 already gives a time share of about 0.01 % with the default HHT). The `fine` dt is small mainly "
-        "to resolve higher modes a finer mesh brings.",
+        "Dynamic: the accuracy is governed by the mesh; with the default HHT the time step only needs to "
+        "resolve the response (T1/50 gives a time share of a few 0.01 %). `jacobian`: `once_per_step` at "
+        "the larger steps of `coarse` and `standard`, `reuse` at the small step of `fine` (see the findings).",
     ]
     f = pre.get("fine")
     if f and ctx["dynamic"][1]["rich"]:
@@ -1050,8 +1118,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cache", help="JSON file to keep and reuse raw run results (default: none)")
     ap.add_argument("--reps", type=int, default=3, help="timed repetitions per setting (median); default 3")
-    ap.add_argument("--long", type=float, default=8.0,
-                    help="run a setting only once if its first run takes longer than this (s); default 8")
+    ap.add_argument("--long", type=float, default=5.0,
+                    help="run a setting only once if its first run takes longer than this (s); default 5")
     args = ap.parse_args()
     if not BIN.exists():
         raise SystemExit(f"{BIN} is missing: run `cargo build --release` first")
@@ -1078,6 +1146,7 @@ def main():
         ctx["elapsed"] = time.time() - t0
         ctx["load1"] = os.getloadavg()[0]
         ctx["nruns"] = len(R.used)
+        ctx["fresh"] = R.fresh
         ctx["findings"] = findings(ctx)
         ctx["preset_notes"] = preset_notes(ctx)
         write_report(ctx)

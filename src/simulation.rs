@@ -34,6 +34,10 @@ pub struct State {
     pub inputs_prev: Vec<f64>,
     /// The internal step the controller will try next (s).
     pub h_next: f64,
+    /// Successful steps since the last cut-back or step increase: after 4 of them a reduced
+    /// step doubles back towards the scene's dt (kept across `advance` calls, so one step per
+    /// output row or communication step regrows too).
+    pub good_steps: usize,
 }
 
 impl Clone for State {
@@ -57,6 +61,7 @@ impl Clone for State {
         self.inputs.clone_from(&o.inputs);
         self.inputs_prev.clone_from(&o.inputs_prev);
         self.h_next = o.h_next;
+        self.good_steps = o.good_steps;
     }
 }
 
@@ -187,6 +192,7 @@ impl Simulation {
             inputs: vec![0.0; model.inputs.len()],
             inputs_prev: vec![0.0; model.inputs.len()],
             h_next: h0,
+            good_steps: 0,
         };
         let n = asm.n;
         let mut sim = Simulation {

@@ -379,3 +379,20 @@ fn fidelity_preset_fills_unset_fields_only() {
     let e = Scene::from_value(v).unwrap_err().to_string();
     assert!(e.contains("fidelity") && e.contains("ultra"), "{e}");
 }
+
+#[test]
+fn cut_back_step_regrows_across_advance_calls() {
+    // One advance(dt) per output row (or FMU communication step): a step that was cut back
+    // to dt/8 must double back to dt after 4 good steps each time, not stay small.
+    let mut sim = Simulation::new(&scene("iso_plate.json", &[])).unwrap();
+    let dt = sim.dynamic_spec().unwrap().dt;
+    sim.initialize().unwrap();
+    sim.state.h_next = dt / 8.0;
+    for _ in 0..12 {
+        sim.advance(dt).unwrap();
+    }
+    assert_eq!(sim.state.h_next, dt, "step did not regrow");
+    // 8 + 4 (at dt/8, dt/4 over 2 calls) ... bounded well below 12 x 8
+    assert!(sim.stats.steps <= 12 + 8 + 4 + 2, "{} steps", sim.stats.steps);
+    assert!((sim.time() - 12.0 * dt).abs() < 1e-12);
+}

@@ -16,7 +16,7 @@ use super::instance::{Mode, Run, SimSnapshot, Snapshot};
 use crate::simulation::State;
 
 pub const MAGIC: &[u8; 12] = b"ANCFSHELLFMU";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 struct W(Vec<u8>);
 
@@ -139,6 +139,7 @@ fn put_snapshot(w: &mut W, s: &Snapshot) {
             w.vec(&st.inputs);
             w.vec(&st.inputs_prev);
             w.f64(st.h_next);
+            w.u64(st.good_steps as u64);
             for c in ss.counters {
                 w.u64(c);
             }
@@ -179,6 +180,7 @@ fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
         let s_inputs = r.vec()?;
         let inputs_prev = r.vec()?;
         let h_next = r.f64()?;
+        let good_steps = r.u64()? as usize;
         let mut counters = [0u64; 5];
         for c in &mut counters {
             *c = r.u64()?;
@@ -196,6 +198,7 @@ fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
                 inputs: s_inputs,
                 inputs_prev,
                 h_next,
+                good_steps,
             },
             counters,
         })

@@ -32,7 +32,6 @@ impl Simulation {
         let t_end = self.state.t + dt;
         self.hold = (t_start, dt);
         let h_nominal = dynamic.dt;
-        let mut successes = 0usize;
         while self.state.t < t_end - 1e-12 * h_nominal.max(t_end.abs() * 1e-3) {
             let remaining = t_end - self.state.t;
             let mut h = self.state.h_next.min(h_nominal);
@@ -51,12 +50,12 @@ impl Simulation {
                 match result {
                     Ok(()) => {
                         self.stats.steps += 1;
-                        successes += 1;
-                        if h < h_nominal && successes >= 4 {
-                            self.state.h_next = (2.0 * h).min(h_nominal);
-                            successes = 0;
-                        } else if self.state.h_next < h {
-                            self.state.h_next = h;
+                        self.state.good_steps += 1;
+                        // regrow a cut-back step (from h_next: a short final step of an
+                        // interval must not shrink it)
+                        if self.state.h_next < h_nominal && self.state.good_steps >= 4 {
+                            self.state.h_next = (2.0 * self.state.h_next).min(h_nominal);
+                            self.state.good_steps = 0;
                         }
                         break;
                     }
@@ -64,7 +63,7 @@ impl Simulation {
                         self.state.clone_from(&backup);
                         self.jac_h = None;
                         self.stats.cutbacks += 1;
-                        successes = 0;
+                        self.state.good_steps = 0;
                         h *= 0.5;
                         if h < self.integrator.min_step {
                             let t = self.state.t;

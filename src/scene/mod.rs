@@ -536,9 +536,9 @@ impl Fidelity {
     /// (static tolerance, static load steps, dynamic reltol, Jacobian policy)
     fn settings(self) -> (f64, usize, f64, &'static str) {
         match self {
-            Fidelity::Coarse => (1e-4, 1, 1e-2, "reuse"),
-            Fidelity::Standard => (1e-6, 2, 1e-4, "once_per_step"),
-            Fidelity::Fine => (1e-10, 5, 1e-6, "once_per_step"),
+            Fidelity::Coarse => (1e-4, 1, 1e-2, "once_per_step"),
+            Fidelity::Standard => (1e-6, 1, 1e-4, "once_per_step"),
+            Fidelity::Fine => (1e-10, 2, 1e-6, "reuse"),
         }
     }
 }
