@@ -153,7 +153,6 @@ impl std::fmt::Display for AssemblyError {
                     "element {element}: {}",
                     match error {
                         KernelError::NonFinite => "non-finite internal force (the state diverged)",
-                        KernelError::EasSingular => "EAS block not positive definite",
                     }
                 )
             }

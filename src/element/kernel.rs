@@ -10,8 +10,6 @@
 
 use super::reference::{ans_weights, strain, ElementRef, Frames, PointRef};
 use super::shape::values;
-#[allow(unused_imports)]
-use crate::math::cholesky_solve;
 use crate::math::*;
 
 /// Per-element scratch owned by the model, reused across calls (no allocation in the hot loop).
@@ -56,11 +54,11 @@ impl Default for ElementOutput {
     }
 }
 
-/// The kernel failed: a non-finite value appeared or the EAS block is not positive definite.
+/// The kernel failed: a non-finite force or energy appeared (the state diverged). A singular
+/// EAS block cannot occur here: it is inverted once at set-up (`GeometryError::EasSingular`).
 #[derive(Clone, Debug, PartialEq)]
 pub enum KernelError {
     NonFinite,
-    EasSingular,
 }
 
 /// Parametric B-matrix (6 x 24) of field `q` at a point: row c holds d eps_c / d q.

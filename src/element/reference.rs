@@ -331,7 +331,6 @@ impl ElementRef {
                             gcg,
                             r0: j,
                         });
-                        let _ = (li, t);
                     }
                 }
             }
