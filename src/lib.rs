@@ -23,6 +23,9 @@ pub mod simulation;
 pub use scene::Scene;
 pub use simulation::{Simulation, SolveError, State, Stats};
 pub mod bench;
+pub mod extremes;
 pub mod fmi;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod package;
 pub mod run;

@@ -144,19 +144,37 @@ pub struct Model {
     pub threads: usize,
 }
 
-fn resolve_set(mesh: &Mesh, name: &str, spec: &NodeSetSpec) -> Result<Vec<usize>, SceneError> {
+/// `ids`: node id -> node index for an explicit mesh whose nodes have ids.
+fn resolve_set(
+    mesh: &Mesh,
+    ids: Option<&BTreeMap<usize, usize>>,
+    name: &str,
+    spec: &NodeSetSpec,
+) -> Result<Vec<usize>, SceneError> {
     let path = format!("node_sets.{name}");
     let nodes: Vec<usize> = match spec {
         NodeSetSpec::Indices(v) => {
-            for (i, &n) in v.iter().enumerate() {
-                if n >= mesh.num_nodes() {
-                    return Err(SceneError::new(
-                        &format!("{path}.indices.{i}"),
-                        format!("node index {n} does not exist (the mesh has {} nodes)", mesh.num_nodes()),
-                    ));
+            let mut v = v.clone();
+            for (i, n) in v.iter_mut().enumerate() {
+                match ids {
+                    Some(ids) => match ids.get(n) {
+                        Some(&k) => *n = k,
+                        None => {
+                            return Err(SceneError::new(
+                                &format!("{path}.indices.{i}"),
+                                format!("node id {n} does not exist (no node of mesh.explicit has this `id`)"),
+                            ))
+                        }
+                    },
+                    None if *n >= mesh.num_nodes() => {
+                        return Err(SceneError::new(
+                            &format!("{path}.indices.{i}"),
+                            format!("node index {n} does not exist (the mesh has {} nodes)", mesh.num_nodes()),
+                        ))
+                    }
+                    None => {}
                 }
             }
-            let mut v = v.clone();
             v.sort_unstable();
             v.dedup();
             v
@@ -183,16 +201,155 @@ fn resolve_set(mesh: &Mesh, name: &str, spec: &NodeSetSpec) -> Result<Vec<usize>
     Ok(nodes)
 }
 
-fn build_mesh(spec: &MeshSpec) -> Mesh {
-    match spec {
-        MeshSpec::Plate(p) => Mesh::plate(p.origin, p.x_axis, p.y_axis, p.length_x, p.length_y, p.nx, p.ny),
-        MeshSpec::CylinderPanel(c) => Mesh::cylinder_panel(c.radius, c.angle_deg.to_radians(), c.length, c.nx, c.ny),
-        MeshSpec::Explicit(m) => Mesh {
-            positions: m.nodes.iter().map(|n| n.position).collect(),
-            gradients: m.nodes.iter().map(|n| n.gradient).collect(),
-            elements: m.elements.clone(),
-        },
+/// The mesh, and for an explicit mesh with node ids the map id -> node index.
+fn build_mesh(spec: &MeshSpec) -> Result<(Mesh, Option<BTreeMap<usize, usize>>), SceneError> {
+    Ok(match spec {
+        MeshSpec::Plate(p) => (Mesh::plate(p.origin, p.x_axis, p.y_axis, p.length_x, p.length_y, p.nx, p.ny), None),
+        MeshSpec::CylinderPanel(c) => {
+            (Mesh::cylinder_panel(c.radius, c.angle_deg.to_radians(), c.length, c.nx, c.ny), None)
+        }
+        MeshSpec::Explicit(m) => {
+            let ids = m.node_ids()?;
+            let index = |i: usize, k: usize, n: usize| {
+                ids.get(&n).copied().ok_or_else(|| {
+                    SceneError::new(&format!("mesh.explicit.elements.{i}.{k}"), format!("node {n} does not exist"))
+                })
+            };
+            let mut elements = Vec::with_capacity(m.elements.len());
+            for (i, e) in m.elements.iter().enumerate() {
+                elements.push([index(i, 0, e[0])?, index(i, 1, e[1])?, index(i, 2, e[2])?, index(i, 3, e[3])?]);
+            }
+            let mesh = Mesh {
+                positions: m.nodes.iter().map(|n| n.position).collect(),
+                gradients: m.nodes.iter().map(|n| n.gradient).collect(),
+                elements,
+            };
+            (mesh, m.nodes.iter().any(|n| n.id.is_some()).then_some(ids))
+        }
+    })
+}
+
+/// A static analysis needs every connected part of the mesh held against all six rigid-body
+/// motions, or its tangent is singular. For each part, the six infinitesimal rigid motions of
+/// the reference configuration (translations; rotations about the part's centroid, scaled by its
+/// size, moving positions by w x (X - c) and gradients by w x D) are restricted to the held
+/// coordinates (fixed or prescribed, and springs with positive stiffness); a motion that none of
+/// them sees is an eigenvector of the 6x6 Gram matrix with a zero eigenvalue. The error says
+/// which motion is free.
+fn check_held(mesh: &Mesh, dofs: &[Dof], springs: &[Spring]) -> Result<(), SceneError> {
+    let nn = mesh.num_nodes();
+    // connected parts (union-find over the elements)
+    let mut parent: Vec<usize> = (0..nn).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
     }
+    for e in &mesh.elements {
+        for k in 1..4 {
+            let (a, b) = (root(&mut parent, e[0]), root(&mut parent, e[k]));
+            parent[a] = b;
+        }
+    }
+    let mut parts: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for n in 0..nn {
+        let r = root(&mut parent, n);
+        parts.entry(r).or_default().push(n);
+    }
+    let mut spring_k = vec![[0.0f64; 3]; nn];
+    for s in springs {
+        for d in 0..3 {
+            spring_k[s.node][d] += s.k[d];
+        }
+    }
+    for nodes in parts.values() {
+        let mut c = [0.0; 3];
+        for &n in nodes {
+            c = add(&c, &mesh.positions[n]);
+        }
+        let c = scale(&c, 1.0 / nodes.len() as f64);
+        let size = nodes.iter().map(|&n| norm(&sub(&mesh.positions[n], &c))).fold(0.0, f64::max).max(1e-300);
+        let mut g = nalgebra::Matrix6::<f64>::zeros();
+        let mut add_row = |m: &[f64; 6]| {
+            for i in 0..6 {
+                for j in 0..6 {
+                    g[(i, j)] += m[i] * m[j];
+                }
+            }
+        };
+        for &n in nodes {
+            let x = scale(&sub(&mesh.positions[n], &c), 1.0 / size);
+            let dvec = mesh.gradients[n];
+            for d in 0..6 {
+                let held =
+                    matches!(dofs[6 * n + d], Dof::Fixed | Dof::Prescribed(_)) || (d < 3 && spring_k[n][d] > 0.0);
+                if !held {
+                    continue;
+                }
+                // row: coordinate (n, d) under each of the six unit motions
+                let mut m = [0.0; 6];
+                for w in 0..3 {
+                    let mut axis = [0.0; 3];
+                    axis[w] = 1.0;
+                    if d < 3 {
+                        m[w] = if w == d { 1.0 } else { 0.0 };
+                        m[3 + w] = cross(&axis, &x)[d];
+                    } else {
+                        m[3 + w] = cross(&axis, &dvec)[d - 3];
+                    }
+                }
+                add_row(&m);
+            }
+        }
+        let eig = nalgebra::SymmetricEigen::new(g);
+        let (mut kmin, mut kmax) = (0, 0);
+        for k in 0..6 {
+            if eig.eigenvalues[k] < eig.eigenvalues[kmin] {
+                kmin = k;
+            }
+            if eig.eigenvalues[k] > eig.eigenvalues[kmax] {
+                kmax = k;
+            }
+        }
+        let (lmin, lmax) = (eig.eigenvalues[kmin], eig.eigenvalues[kmax]);
+        if lmax > 0.0 && lmin > 1e-9 * lmax {
+            continue;
+        }
+        let v = eig.eigenvectors.column(kmin);
+        let t = [v[0], v[1], v[2]];
+        let w = [v[3] / size, v[4] / size, v[5] / size];
+        let fmt = |a: &[f64; 3]| {
+            let n = norm(a);
+            let u = scale(a, 1.0 / n);
+            let r = |x: f64| if x.abs() < 5e-7 { 0.0 } else { (x * 1e6).round() / 1e6 };
+            format!("[{}, {}, {}]", r(u[0]), r(u[1]), r(u[2]))
+        };
+        let motion = if norm(&w) * size < 1e-6 {
+            format!("the translation along {}", fmt(&t))
+        } else {
+            // velocity t + w x (X - c) = w x (X - p) with p = c + (w x t) / |w|^2 (plus a slide
+            // along the axis)
+            let p = add(&c, &scale(&cross(&w, &t), 1.0 / dot(&w, &w)));
+            let r = |x: f64| (x * 1e6).round() / 1e6 + 0.0;
+            format!("the rotation about the axis {} through [{}, {}, {}] m", fmt(&w), r(p[0]), r(p[1]), r(p[2]))
+        };
+        let part = if parts.len() > 1 {
+            format!(" of the mesh part with nodes {}..{} ({} nodes)", nodes[0], nodes[nodes.len() - 1], nodes.len())
+        } else {
+            String::new()
+        };
+        return Err(SceneError::new(
+            "constraints",
+            format!(
+                "the static analysis leaves a rigid-body motion free: {motion}{part} is held by no constraint or \
+                 spring, so the stiffness is singular; fix more nodes or coordinates, add springs, or run a \
+                 dynamic analysis"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn material_of(spec: &MaterialSpec) -> Material {
@@ -214,7 +371,7 @@ impl Model {
     /// Builds the model from a validated scene.
     pub fn new(scene: &Scene) -> Result<Model, ModelError> {
         scene.validate()?;
-        let mesh = build_mesh(&scene.mesh);
+        let (mesh, node_ids) = build_mesh(&scene.mesh)?;
         let section = Section {
             layers: scene
                 .layers
@@ -233,9 +390,14 @@ impl Model {
         let mut elements = Vec::with_capacity(mesh.elements.len());
         for e in 0..mesh.elements.len() {
             let q0 = mesh.element_vectors(e);
-            let er = ElementRef::new(&q0, &section, quad, remedies).map_err(|g| {
-                SceneError::new(&format!("mesh element {e} (nodes {:?})", mesh.elements[e]), format!("{g}"))
-            })?;
+            let explicit = matches!(scene.mesh, MeshSpec::Explicit(_));
+            let elem_path = if explicit {
+                format!("mesh.explicit.elements.{e}")
+            } else {
+                format!("mesh (generated element {e}, nodes {:?})", mesh.elements[e])
+            };
+            let er = ElementRef::new(&q0, &section, quad, remedies)
+                .map_err(|g| SceneError::new(&elem_path, format!("{g}")))?;
             // normal check at the nodes: D . (X_xi x X_eta) direction
             for k in 0..4 {
                 let a = crate::element::shape::NODE_XI[k];
@@ -247,8 +409,14 @@ impl Model {
                 let dn = norm(&d);
                 let cosang = dot(&n, &d) / dn;
                 if (dn - 1.0).abs() > 1e-3 || cosang < (45f64).to_radians().cos() {
+                    let node = mesh.elements[e][k];
+                    let node_path = if explicit {
+                        format!("mesh.explicit.nodes.{node}.gradient")
+                    } else {
+                        format!("mesh (generated node {node}) gradient")
+                    };
                     return Err(SceneError::new(
-                        &format!("mesh node {} gradient", mesh.elements[e][k]),
+                        &node_path,
                         format!(
                             "gradient {:?} (length {dn:.4}) is {:.2} degrees from the shell normal of element \
                              {e}: it must be a unit vector within 45 degrees of the element normal",
@@ -263,7 +431,7 @@ impl Model {
         }
         let mut node_sets = BTreeMap::new();
         for (name, spec) in &scene.node_sets {
-            node_sets.insert(name.clone(), resolve_set(&mesh, name, spec)?);
+            node_sets.insert(name.clone(), resolve_set(&mesh, node_ids.as_ref(), name, spec)?);
         }
         let nn = mesh.num_nodes();
         let ndof = 6 * nn;
@@ -513,6 +681,9 @@ impl Model {
             AnalysisSpec::Dynamic(d) => Analysis::Dynamic(d.clone()),
             AnalysisSpec::Static(s) => Analysis::Static(s.clone()),
         };
+        if matches!(analysis, Analysis::Static(_)) {
+            check_held(&mesh, &dofs, &springs)?;
+        }
         let total_mass = elements.iter().map(|e| e.mass).sum::<f64>() + point_mass.iter().sum::<f64>();
         Ok(Model {
             name: scene.name.clone().unwrap_or_else(|| "ancf_shell".into()),

@@ -155,34 +155,77 @@ fn state_machine_and_values() {
     assert_eq!(i.do_step(0.0, 1e-3), fmi2Error);
 }
 
-#[test]
-fn impossible_step_is_discarded_with_terminated() {
-    let (mut i, log) = instance(ISO, "discard");
-    let set = |i: &mut Instance, name: &str, v: f64| {
-        let r = vr(i, name);
-        let s = if i.table.vars[r as usize].ty == ancf_shell::fmi::vars::VarType::Integer {
-            i.set_integer(&[r], &[v as i32])
-        } else {
-            i.set_real(&[r], &[v])
-        };
-        assert_eq!(s, fmi2OK, "{name}");
+fn set(i: &mut Instance, name: &str, v: f64) {
+    let r = vr(i, name);
+    let s = if i.table.vars[r as usize].ty == ancf_shell::fmi::vars::VarType::Integer {
+        i.set_integer(&[r], &[v as i32])
+    } else {
+        i.set_real(&[r], &[v])
     };
-    set(&mut i, "analysis.max_iterations", 1.0);
+    assert_eq!(s, fmi2OK, "{name}");
+}
+
+/// An instance whose steps cannot converge (at most 8 Newton iterations, 1000 times the load:
+/// the iterates blow up to a non-finite residual)
+/// until `load_scale` is set back to 1.
+fn failing_instance(tag: &str) -> (Instance, Log) {
+    let (mut i, log) = instance(ISO, tag);
+    set(&mut i, "analysis.max_iterations", 8.0);
     set(&mut i, "analysis.min_step", 2e-4);
     set(&mut i, "load_scale", 1000.0);
     init(&mut i);
+    (i, log)
+}
+
+#[test]
+fn impossible_step_is_discarded_with_terminated() {
+    let (mut i, log) = failing_instance("discard");
     let z = vr(&i, "tip.z");
-    assert_eq!(i.do_step(0.0, 1e-3), fmi2Discard);
+    // two good steps first, so that the failed one starts from a moving state with EAS
+    // parameters, step-size memory and a kept factorization
+    set(&mut i, "load_scale", 1.0);
+    steps(&mut i, 0, 2, 1e-3, z);
+    set(&mut i, "load_scale", 1000.0);
+    let snap = i.snapshot();
+    let before = i.serialize(&snap);
+    assert_eq!(i.do_step(2e-3, 1e-3), fmi2Discard);
     assert!(last(&log).contains("could not be completed"));
     let mut t = -1.0;
     let mut term = 0;
     assert_eq!(i.get_real_status(fmi2LastSuccessfulTime, &mut t), fmi2OK);
     assert_eq!(i.get_boolean_status(fmi2Terminated, &mut term), fmi2OK);
-    assert_eq!((t, term), (0.0, 1));
+    assert_eq!((t, term), (2e-3, 1));
     let mut v = [f64::NAN];
     assert_eq!(i.get_real(&[z], &mut v), fmi2OK);
     assert!(v[0].is_finite());
     assert_eq!(i.mode(), Mode::StepFailed);
+    assert_eq!(i.time(), 2e-3);
+    // the instance is exactly as before the step: simulation state (positions, velocities,
+    // accelerations, EAS parameters, time, step-size memory, counters), parameters and inputs
+    // bit for bit (Debug prints the shortest round-trip form of every double); only the FMI
+    // status fields (mode, terminated, last successful time) say that a step was discarded
+    let now = i.snapshot();
+    assert!(format!("{:?}", now.sim) == format!("{:?}", snap.sim), "the failed step changed the state");
+    let mut run = now.run.clone();
+    (run.mode, run.terminated) = (snap.run.mode, snap.run.terminated);
+    assert!(format!("{run:?}") == format!("{:?}", snap.run), "the failed step changed the run");
+    // a retry with the load back to normal, in the same instance ...
+    set(&mut i, "load_scale", 1.0);
+    let retry = steps(&mut i, 2, 3, 1e-3, z);
+    assert_eq!(i.mode(), Mode::StepComplete);
+    assert_eq!(i.get_boolean_status(fmi2Terminated, &mut term), fmi2OK);
+    assert_eq!(term, 0);
+    let snap = i.snapshot();
+    let after = i.serialize(&snap);
+    // ... is bit-identical to a fresh instance restored from the state saved before the step
+    let (mut j, _) = failing_instance("discard-fresh");
+    let saved = j.deserialize(&before).expect("saved state");
+    assert_eq!(j.restore(&saved), fmi2OK);
+    set(&mut j, "load_scale", 1.0);
+    let fresh = steps(&mut j, 2, 3, 1e-3, z);
+    assert_eq!(retry, fresh);
+    let snap = j.snapshot();
+    assert_eq!(j.serialize(&snap), after);
     assert_eq!(i.terminate(), fmi2OK);
 }
 

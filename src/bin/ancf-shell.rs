@@ -9,7 +9,11 @@ const USAGE: &str = "usage:
   ancf-shell run SCENE.json [--out FILE.csv] [--set path.to.field=value ...] [--quiet]
       Runs the scene; writes a CSV (time,<outputs>) and prints a summary.
   ancf-shell package SCENE.json --out FILE.fmu [--lib libancf_shell.so]
-      Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).";
+      Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).
+  ancf-shell bench kernels|strip|scaling [sizes] [threads]|cases
+      Benchmarks (BENCHMARKS.md).
+  ancf-shell extremes [--quick]
+      Runs the extremes matrix and prints the tables of docs/extremes.md.";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -17,6 +21,10 @@ fn main() -> ExitCode {
         Some("run") => cmd_run(&args[1..]),
         Some("package") => ancf_shell::package::cli(&args[1..]),
         Some("bench") => cmd_bench(&args[1..]),
+        Some("extremes") => {
+            ancf_shell::extremes::sweep(args.iter().any(|a| a == "--quick"));
+            ExitCode::SUCCESS
+        }
         Some("-h") | Some("--help") | Some("help") => {
             println!("{USAGE}");
             ExitCode::SUCCESS

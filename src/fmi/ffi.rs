@@ -89,9 +89,43 @@ fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
     })
 }
 
-/// The instance behind `c`, if it looks like a live one.
+/// Addresses of the live instances of this library. A component that is not in it (NULL, freed
+/// already, never ours) is refused without being dereferenced, so a double `fmi2FreeInstance`
+/// or a call after it returns `fmi2Error` instead of touching freed memory. (A pointer freed and
+/// then handed out again by a later `fmi2Instantiate` is that new, live instance.)
+static LIVE: std::sync::Mutex<Vec<usize>> = std::sync::Mutex::new(Vec::new());
+
+fn live() -> std::sync::MutexGuard<'static, Vec<usize>> {
+    // a panic never happens while the lock is held; recover from poisoning anyway
+    LIVE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Registers a new instance; the address is what the master gets as `fmi2Component`.
+fn register(i: Box<Instance>) -> fmi2Component {
+    let p = Box::into_raw(i);
+    live().push(p as usize);
+    p as fmi2Component
+}
+
+/// Takes `c` out of the registry; false when it was not a live instance.
+fn unregister(c: fmi2Component) -> bool {
+    let mut l = live();
+    match l.iter().position(|&p| p == c as usize) {
+        Some(k) => {
+            l.swap_remove(k);
+            if l.is_empty() {
+                // give the buffer back: nothing stays allocated when the library is unloaded
+                *l = Vec::new();
+            }
+            true
+        }
+        None => false,
+    }
+}
+
+/// The instance behind `c`, if it is a live one of this library.
 unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
-    if c.is_null() {
+    if c.is_null() || !live().contains(&(c as usize)) {
         return None;
     }
     let i = &mut *(c as *mut Instance);
@@ -263,7 +297,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         };
         let id = lib.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned());
         match Instance::new(log, &resources, Some(&guid), id.as_deref()) {
-            Ok(inst) => Box::into_raw(Box::new(inst)) as fmi2Component,
+            Ok(inst) => register(Box::new(inst)),
             Err(e) => {
                 // the logger moved into Instance::new; build a new one for the message
                 let log =
@@ -287,8 +321,10 @@ pub unsafe extern "C" fn fmi2Instantiate(
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    // a NULL, foreign or already freed component is ignored (there is no logger to tell)
     let Some(inst) = instance(c) else { return };
     let ip: *mut Instance = inst;
+    unregister(c);
     let _ = guarded(|| {
         let inst = &mut *ip;
         inst.trace(|| "fmi2FreeInstance".into());

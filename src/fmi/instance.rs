@@ -165,7 +165,7 @@ pub fn read_scene(resources: &Path, model_identifier: Option<&str>) -> Result<(S
 /// Scene, expanded JSON, table and GUID of a scene text (what both the packager and the
 /// binary derive).
 pub fn describe(text: &str) -> Result<(Scene, serde_json::Value, Table, String), String> {
-    let raw: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("scene: invalid JSON: {e}"))?;
+    let raw = Scene::json_value(text).map_err(|e| format!("{e}"))?;
     let guid = super::xml::guid(&raw);
     let scene = Scene::from_value(raw).map_err(|e| format!("{e}"))?;
     let model = crate::model::Model::new(&scene).map_err(|e| format!("{e}"))?;
@@ -552,7 +552,9 @@ impl Instance {
             }
             Role::Param(k) => {
                 let tunable = var.variability == Variability::Tunable;
-                if !(matches!(mode, Instantiated | InitializationMode) || (mode == StepComplete && tunable)) {
+                if !(matches!(mode, Instantiated | InitializationMode)
+                    || (matches!(mode, StepComplete | StepFailed) && tunable))
+                {
                     return self.error(&format!(
                         "{func}: parameter {} (vr {}) is fixed: it can only be set before fmi2ExitInitializationMode",
                         var.name, var.vr
@@ -562,7 +564,7 @@ impl Instance {
                     return self.discard(&format!("{func}: value {v} for {} rejected: it must be >= 1", var.name));
                 }
                 self.run.params[k] = v;
-                if mode == StepComplete && self.table.params[k].target == ParamTarget::LoadScale {
+                if matches!(mode, StepComplete | StepFailed) && self.table.params[k].target == ParamTarget::LoadScale {
                     if let Some(sim) = self.sim.as_mut() {
                         sim.model.loads = scaled_loads(&self.base_loads, v);
                     }
@@ -581,7 +583,9 @@ impl Instance {
             return fmi2OK;
         }
         // Inputs in Instantiated: not in the standard's table, but fmpy does it (harmless).
-        if let Err(s) = self.require(func, &[Instantiated, InitializationMode, StepComplete]) {
+        // In Step Failed (a discarded step left the state unchanged) a master may change inputs
+        // before it retries, as FMI 3 allows.
+        if let Err(s) = self.require(func, &[Instantiated, InitializationMode, StepComplete, StepFailed]) {
             return s;
         }
         let mut worst = fmi2OK;
@@ -613,7 +617,7 @@ impl Instance {
             return fmi2OK;
         }
         let allowed: &[Mode] = if setter {
-            &[Instantiated, InitializationMode, StepComplete]
+            &[Instantiated, InitializationMode, StepComplete, StepFailed]
         } else {
             &[InitializationMode, StepComplete, StepFailed, Terminated, Error]
         };
@@ -636,8 +640,22 @@ impl Instance {
     // ---------------------------------------------------------------- stepping
 
     pub fn do_step(&mut self, tc: f64, h: f64) -> fmi2Status {
-        if let Err(s) = self.require("fmi2DoStep", &[StepComplete]) {
+        if let Err(s) = self.require("fmi2DoStep", &[StepComplete, StepFailed]) {
             return s;
+        }
+        if self.run.mode == StepFailed {
+            // A discarded step left the instance exactly as it was at `tc` (state, EAS
+            // parameters, time), so a retry with a shorter step is well defined (FMI 3 allows it
+            // after a discard; FMI 2.0 would ask for fmi2SetFMUstate first, which also works).
+            self.log.log(
+                fmi2OK,
+                Cat::Events,
+                &format!(
+                    "fmi2DoStep: retry from t = {tc} after a discarded step (the state is the one before that step)"
+                ),
+            );
+            self.run.mode = StepComplete;
+            self.run.terminated = false;
         }
         if !(h.is_finite() && h > 0.0) {
             return self.error(&format!("fmi2DoStep: communicationStepSize {h} must be finite and > 0"));
@@ -719,8 +737,13 @@ impl Instance {
                 fmi2OK
             }
             Err(why) => {
+                // Everything the step changed goes back: state (positions, velocities,
+                // accelerations, EAS parameters, time, step-size memory) and counters; the
+                // factorization of the failed iterate is dropped, so a retry computes exactly
+                // what a fresh instance restored to this state would.
                 sim.state = before;
                 sim.stats = stats_before;
+                sim.forget_factorization();
                 self.run.last_successful_time = tc;
                 self.run.terminated = true;
                 self.run.mode = StepFailed;

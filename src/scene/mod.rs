@@ -117,14 +117,51 @@ pub struct CylinderPanelSpec {
 #[serde(deny_unknown_fields)]
 pub struct ExplicitMeshSpec {
     pub nodes: Vec<NodeSpec>,
+    /// Four node ids per element (the node's `id`, or its position in `nodes` when no node has
+    /// an id), counter-clockwise about D.
     pub elements: Vec<[usize; 4]>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NodeSpec {
+    /// Optional node id (any non-negative integer, unique); elements and node sets then refer
+    /// to nodes by id. Either every node has one or none has.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<usize>,
     pub position: [f64; 3],
     pub gradient: [f64; 3],
+}
+
+impl ExplicitMeshSpec {
+    /// The node index (position in `nodes`) of every node id, checked: ids are given for all
+    /// nodes or for none, and are unique.
+    pub fn node_ids(&self) -> Result<BTreeMap<usize, usize>, SceneError> {
+        let given = self.nodes.iter().filter(|n| n.id.is_some()).count();
+        let mut ids = BTreeMap::new();
+        if given == 0 {
+            ids.extend((0..self.nodes.len()).map(|i| (i, i)));
+            return Ok(ids);
+        }
+        for (i, n) in self.nodes.iter().enumerate() {
+            let Some(id) = n.id else {
+                return Err(SceneError::new(
+                    &format!("mesh.explicit.nodes.{i}.id"),
+                    format!(
+                        "missing: {given} of {} nodes have an `id`; give every node an id or none",
+                        self.nodes.len()
+                    ),
+                ));
+            };
+            if let Some(first) = ids.insert(id, i) {
+                return Err(SceneError::new(
+                    &format!("mesh.explicit.nodes.{i}.id"),
+                    format!("node id {id} is used twice (also by mesh.explicit.nodes.{first}); ids must be unique"),
+                ));
+            }
+        }
+        Ok(ids)
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -179,7 +216,7 @@ impl Default for ElementSpec {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum NodeSetSpec {
-    /// Explicit node indices.
+    /// Explicit node indices (node ids for an explicit mesh whose nodes have ids).
     Indices(Vec<usize>),
     /// All nodes inside an axis-aligned box (bounds inclusive, m).
     Box { min: [f64; 3], max: [f64; 3] },
@@ -590,18 +627,63 @@ pub struct FmiSpec {
     pub step_size: Option<f64>,
 }
 
+/// A JSON syntax error with the offending line quoted. JSON has no NaN or infinity, so such
+/// values (and numbers out of the double range, such as 1e999) end up here.
+fn syntax_error(text: &str, e: &serde_json::Error, origin: &str) -> SceneError {
+    let line = text.lines().nth(e.line().saturating_sub(1)).unwrap_or("").trim();
+    let line: String = line.chars().take(120).collect();
+    let lower = line.to_ascii_lowercase();
+    let hint = if lower.contains("nan") || lower.contains("inf") || e.to_string().contains("out of range") {
+        " (numbers must be finite: JSON has no NaN or infinity, and a number must fit a double)"
+    } else {
+        ""
+    };
+    SceneError::new("", format!("invalid JSON{origin}: {e}: `{line}`{hint}"))
+}
+
+/// The dotted scene path (`layers.0.thickness`) of a serde path.
+fn dotted(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let parts: Vec<String> = path
+        .iter()
+        .filter_map(|s| match s {
+            Segment::Seq { index } => Some(index.to_string()),
+            Segment::Map { key } => Some(key.clone()),
+            Segment::Enum { variant } => Some(variant.clone()),
+            Segment::Unknown => None,
+        })
+        .collect();
+    parts.join(".")
+}
+
 impl Scene {
     /// Parses a scene from JSON text and validates it.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
-        let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| SceneError::new("", format!("invalid JSON: {e}")))?;
-        Scene::from_value(value)
+        Scene::from_value(Scene::json_value(text)?)
     }
 
-    /// Builds a scene from a JSON value (after overrides) and validates it.
+    /// The JSON document of a scene text (syntax only), with the offending line quoted on error.
+    pub fn json_value(text: &str) -> Result<serde_json::Value, SceneError> {
+        serde_json::from_str(text).map_err(|e| syntax_error(text, &e, ""))
+    }
+
+    /// Builds a scene from a JSON value (after overrides) and validates it. A field of the
+    /// wrong type, an unknown field or a missing one is reported with its dotted path.
     pub fn from_value(mut value: serde_json::Value) -> Result<Scene, SceneError> {
         apply_fidelity(&mut value)?;
-        let scene: Scene = serde_json::from_value(value).map_err(|e| SceneError::new("", format!("{e}")))?;
+        let scene: Scene = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = dotted(e.path());
+            let inner = e.into_inner().to_string();
+            let lower = inner.to_ascii_lowercase();
+            let hint =
+                if ["string \"nan", "string \"inf", "string \"-inf", "string \"+inf"].iter().any(|p| lower.contains(p))
+                {
+                    " (numbers must be finite: NaN and infinity are not allowed)"
+                } else {
+                    ""
+                };
+            SceneError::new(&path, format!("{inner}{hint}"))
+        })?;
         scene.validate()?;
         Ok(scene)
     }
@@ -610,8 +692,8 @@ impl Scene {
     pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Scene, SceneError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| SceneError::new("", format!("cannot read scene {}: {e}", path.display())))?;
-        let mut value: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| SceneError::new("", format!("invalid JSON in {}: {e}", path.display())))?;
+        let mut value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| syntax_error(&text, &e, &format!(" in {}", path.display())))?;
         for o in overrides {
             apply_override(&mut value, o)?;
         }

@@ -130,13 +130,17 @@ impl Scene {
                     finite(&format!("mesh.explicit.nodes.{i}.position"), &n.position)?;
                     nonzero_vec(&format!("mesh.explicit.nodes.{i}.gradient"), &n.gradient)?;
                 }
+                let ids = m.node_ids()?;
+                let with_ids = m.nodes[0].id.is_some();
                 for (i, e) in m.elements.iter().enumerate() {
                     for (k, &n) in e.iter().enumerate() {
-                        if n >= m.nodes.len() {
-                            return Err(SceneError::new(
-                                &format!("mesh.explicit.elements.{i}.{k}"),
-                                format!("node index {n} does not exist (the mesh has {} nodes)", m.nodes.len()),
-                            ));
+                        if !ids.contains_key(&n) {
+                            let what = if with_ids {
+                                format!("node id {n} does not exist (no node has this `id`)")
+                            } else {
+                                format!("node index {n} does not exist (the mesh has {} nodes)", m.nodes.len())
+                            };
+                            return Err(SceneError::new(&format!("mesh.explicit.elements.{i}.{k}"), what));
                         }
                         if e[..k].contains(&n) {
                             return Err(SceneError::new(
