@@ -7,9 +7,20 @@
 //! With Saint-Venant-Kirchhoff and EAS interpolations fixed in the reference configuration the
 //! EAS residual is linear in the 5 parameters of each layer, so they are solved exactly in every
 //! evaluation (no inner iteration, no tolerance) and the condensed tangent is exact.
+//!
+//! The tangent's cost is the material part `sum_p w B^T C B` (24x24 per point). Its structure:
+//! - `B(x)` is linear in the nodal field `x` it is evaluated at (B(q) is the strain rate
+//!   operator, `B(qd)` the derivative of the strain rate with respect to q), so the damped
+//!   tangent `ck df/dq + cd df/dqd` needs one product per point, `B(q)^T C B(qbar)` with
+//!   `qbar = (ck + cd ad) q + ck ad qd`, instead of two.
+//! - Undamped, that product and the EAS condensation `G1^T K^-1 G1` are symmetric: only the
+//!   4-column chunks on and above the diagonal are accumulated and mirrored once per element.
+//! - The ANS rows of B at every point combine 8 per-element vectors (4 corner thickness vectors,
+//!   4 shear-sampling rows); they are built once per element (`AnsRows`) and each point only
+//!   weighs them. The shape values and ANS weights of each point are stored in `PointRef`, and
+//!   the ANS strain samples are computed once per element (`AnsSamples`).
 
-use super::reference::{ans_weights, strain, ElementRef, Frames, PointRef};
-use super::shape::values;
+use super::reference::{combine, strain, AnsSamples, ElementRef, Frames, PointRef};
 use crate::math::*;
 
 /// Per-element scratch owned by the model, reused across calls (no allocation in the hot loop).
@@ -17,8 +28,6 @@ use crate::math::*;
 pub struct Workspace {
     eps: Vec<[f64; 6]>,
     stress0: Vec<[f64; 6]>,
-    /// B-matrix of each point (kept between the two passes).
-    b: Vec<[[f64; 24]; 6]>,
     /// Current derivatives r_xi, r_eta, r_zeta of each point (matrix-free force path).
     r: Vec<[V3; 3]>,
     /// Compute the strain energy (only when an output needs it).
@@ -30,7 +39,6 @@ impl Workspace {
         Workspace {
             eps: vec![[0.0; 6]; max_points],
             stress0: vec![[0.0; 6]; max_points],
-            b: vec![[[0.0; 24]; 6]; max_points],
             r: vec![[[0.0; 3]; 3]; max_points],
             want_energy: true,
         }
@@ -61,8 +69,44 @@ pub enum KernelError {
     NonFinite,
 }
 
-/// Parametric B-matrix (6 x 24) of field `q` at a point: row c holds d eps_c / d q.
-fn b_matrix(q: &[V3; 8], pt: &PointRef, r: &[V3; 3], fr: &Frames, er: &ElementRef, b: &mut [[f64; 24]; 6]) {
+/// The ANS rows of the B-matrix of a nodal field `x`, as the per-element vectors every point
+/// combines: row 3 (thickness) is `sum_k S_k t_k` placed at the gradient block `2k+1`, row 4
+/// (`gamma_xz`) is `aw0 e_0 + aw1 e_1`, row 5 (`gamma_yz`) `aw2 e_2 + aw3 e_3`.
+struct AnsRows {
+    /// `c^2/4 x_{2k+1}`: d(corner thickness strain)/dx at block 2k+1.
+    t: [V3; 4],
+    /// d(r_m . r_zeta)/dx at sampling point p (m = xi for p = 0, 1, eta for p = 2, 3), all
+    /// 24 columns.
+    e: [[f64; 24]; 4],
+}
+
+impl AnsRows {
+    /// From the field's nodal vectors `x` and its derivatives `fx` at the sampling points.
+    #[inline(always)]
+    fn new(x: &[V3; 8], fx: &Frames, er: &ElementRef) -> Self {
+        let c2 = 0.25 * er.thickness * er.thickness;
+        let mut t = [[0.0; 3]; 4];
+        for k in 0..4 {
+            t[k] = scale(&x[2 * k + 1], c2);
+        }
+        let a = &er.ans_s;
+        let mut e = [[0.0; 24]; 4];
+        for (p, m) in [(0usize, 0usize), (1, 0), (2, 1), (3, 1)] {
+            for j in 0..8 {
+                for d in 0..3 {
+                    e[p][3 * j + d] = a[p][m][j] * fx.rs[p][2][d] + a[p][2][j] * fx.rs[p][m][d];
+                }
+            }
+        }
+        AnsRows { t, e }
+    }
+}
+
+/// Parametric B-matrix (6 x 24) of a nodal field at point `pt`: row c holds d eps_c / d q
+/// evaluated with the field's derivatives `r` at the point and its ANS rows `ans` (compatible
+/// transverse rows when `None`).
+#[inline(always)]
+fn b_matrix(pt: &PointRef, r: &[V3; 3], ans: Option<&AnsRows>, b: &mut [[f64; 24]; 6]) {
     let s = &pt.s;
     for j in 0..8 {
         for d in 0..3 {
@@ -72,20 +116,18 @@ fn b_matrix(q: &[V3; 8], pt: &PointRef, r: &[V3; 3], fr: &Frames, er: &ElementRe
             b[2][col] = s[0][j] * r[1][d] + s[1][j] * r[0][d];
         }
     }
-    if er.remedies.ans {
-        let c = er.thickness;
-        let sv = values(pt.xi, pt.eta);
-        let w = ans_weights(pt.xi, pt.eta);
-        let a = &er.ans_s;
-        for j in 0..8 {
+    if let Some(ar) = ans {
+        let (sv, w) = (&pt.sv, &pt.aw);
+        for k in 0..4 {
             for d in 0..3 {
-                let col = 3 * j + d;
-                b[3][col] = if j % 2 == 1 { sv[j / 2] * 0.25 * c * c * q[j][d] } else { 0.0 };
-                b[4][col] = w[0] * (a[0][0][j] * fr.rs[0][2][d] + a[0][2][j] * fr.rs[0][0][d])
-                    + w[1] * (a[1][0][j] * fr.rs[1][2][d] + a[1][2][j] * fr.rs[1][0][d]);
-                b[5][col] = w[2] * (a[2][1][j] * fr.rs[2][2][d] + a[2][2][j] * fr.rs[2][1][d])
-                    + w[3] * (a[3][1][j] * fr.rs[3][2][d] + a[3][2][j] * fr.rs[3][1][d]);
+                b[3][6 * k + d] = 0.0;
+                b[3][6 * k + 3 + d] = sv[k] * ar.t[k][d];
             }
+        }
+        let e = &ar.e;
+        for col in 0..24 {
+            b[4][col] = w[0] * e[0][col] + w[1] * e[1][col];
+            b[5][col] = w[2] * e[2][col] + w[3] * e[3][col];
         }
     } else {
         for j in 0..8 {
@@ -99,6 +141,7 @@ fn b_matrix(q: &[V3; 8], pt: &PointRef, r: &[V3; 3], fr: &Frames, er: &ElementRe
     }
 }
 
+/// `k += w (a b^T + b a^T)` on the 8x8 scalar matrix, skipping zero rows.
 #[inline]
 fn add_sym_outer(k: &mut [[f64; 8]; 8], a: &[f64; 8], b: &[f64; 8], w: f64) {
     for i in 0..8 {
@@ -111,11 +154,26 @@ fn add_sym_outer(k: &mut [[f64; 8]; 8], a: &[f64; 8], b: &[f64; 8], w: f64) {
     }
 }
 
+/// `k += sum_m a[m] b[m]^T` on the 8x8 scalar matrix (`M` rank-one terms).
+#[inline(always)]
+fn add_outer<const F: bool, const M: usize>(k: &mut [[f64; 8]; 8], a: &[[f64; 8]; M], b: &[[f64; 8]; M]) {
+    for i in 0..8 {
+        for j in 0..8 {
+            let mut v = k[i][j];
+            for m in 0..M {
+                v = madd::<F>(a[m][i], b[m][j], v);
+            }
+            k[i][j] = v;
+        }
+    }
+}
+
 /// Evaluates the element at nodal vectors `q` and velocities `qd`.
 ///
 /// `ck`, `cd` weigh the stiffness and damping parts of `out.h` (only filled when `want_h`).
 /// `alpha` receives the converged EAS parameters of each layer. Dispatches at run time to a
-/// copy compiled for AVX2 + FMA when the CPU has them (same arithmetic, wider vectors).
+/// copy compiled for AVX-512 or AVX2 + FMA when the CPU has them (same arithmetic up to the
+/// rounding of fused multiply-adds, wider vectors).
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     er: &ElementRef,
@@ -130,18 +188,27 @@ pub fn evaluate(
 ) -> Result<(), KernelError> {
     #[cfg(target_arch = "x86_64")]
     {
-        if has_avx2_fma() {
-            // SAFETY: the CPU supports the features the function was compiled for.
-            return unsafe { evaluate_avx2(er, q, qd, ck, cd, want_h, ws, alpha, out) };
+        match simd_level() {
+            // SAFETY: the CPU supports the features the functions were compiled for.
+            2 => return unsafe { evaluate_avx512(er, q, qd, ck, cd, want_h, ws, alpha, out) },
+            1 => return unsafe { evaluate_avx2(er, q, qd, ck, cd, want_h, ws, alpha, out) },
+            _ => {}
         }
     }
-    evaluate_impl(er, q, qd, ck, cd, want_h, ws, alpha, out)
+    evaluate_impl::<false, 4>(er, q, qd, ck, cd, want_h, ws, alpha, out)
 }
 
+/// 2: AVX-512F (+ AVX2, FMA), 1: AVX2 + FMA, 0: neither (portable copy). `ANCF_KERNEL_SIMD`
+/// caps it (e.g. `1` to time or profile the AVX2 copy on an AVX-512 machine).
 #[cfg(target_arch = "x86_64")]
-fn has_avx2_fma() -> bool {
-    static FEATURES: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *FEATURES.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
+fn simd_level() -> u8 {
+    static LEVEL: std::sync::OnceLock<u8> = std::sync::OnceLock::new();
+    *LEVEL.get_or_init(|| {
+        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        let level = if avx2 && is_x86_feature_detected!("avx512f") { 2 } else { u8::from(avx2) };
+        let cap = std::env::var("ANCF_KERNEL_SIMD").ok().and_then(|v| v.parse::<u8>().ok()).unwrap_or(2);
+        level.min(cap)
+    })
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -158,61 +225,13 @@ unsafe fn evaluate_avx2(
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    evaluate_impl(er, q, qd, ck, cd, want_h, ws, alpha, out)
+    evaluate_impl::<true, 4>(er, q, qd, ck, cd, want_h, ws, alpha, out)
 }
 
-/// `h[i][j] += f * sum_a x[a][i] y[a][j]` (the 24x24 product of two 6x24 matrices).
-#[inline(always)]
-fn add_at_b(h: &mut [[f64; 24]; 24], x: &[[f64; 24]; 6], y: &[[f64; 24]; 6], f: f64) {
-    for i in 0..24 {
-        let xi = [x[0][i] * f, x[1][i] * f, x[2][i] * f, x[3][i] * f, x[4][i] * f, x[5][i] * f];
-        let hi = &mut h[i];
-        for j in 0..24 {
-            hi[j] += xi[0] * y[0][j]
-                + xi[1] * y[1][j]
-                + xi[2] * y[2][j]
-                + xi[3] * y[3][j]
-                + xi[4] * y[4][j]
-                + xi[5] * y[5][j];
-        }
-    }
-}
-
-/// `out = w c b` for a 6x6 `c` and a 6x24 `b`.
-#[inline(always)]
-fn c_times_b(c: &[[f64; 6]; 6], b: &[[f64; 24]; 6], w: f64, out: &mut [[f64; 24]; 6]) {
-    for a in 0..6 {
-        let ca = [c[a][0] * w, c[a][1] * w, c[a][2] * w, c[a][3] * w, c[a][4] * w, c[a][5] * w];
-        for j in 0..24 {
-            out[a][j] = ca[0] * b[0][j]
-                + ca[1] * b[1][j]
-                + ca[2] * b[2][j]
-                + ca[3] * b[3][j]
-                + ca[4] * b[4][j]
-                + ca[5] * b[5][j];
-        }
-    }
-}
-
-/// `g[k][j] += w sum_a cg[a][k] b[a][j]` (5x24).
-#[inline(always)]
-fn add_cgt_b(g: &mut [[f64; 24]; 5], cg: &[[f64; 5]; 6], b: &[[f64; 24]; 6], w: f64) {
-    for k in 0..5 {
-        let ck = [cg[0][k] * w, cg[1][k] * w, cg[2][k] * w, cg[3][k] * w, cg[4][k] * w, cg[5][k] * w];
-        for j in 0..24 {
-            g[k][j] += ck[0] * b[0][j]
-                + ck[1] * b[1][j]
-                + ck[2] * b[2][j]
-                + ck[3] * b[3][j]
-                + ck[4] * b[4][j]
-                + ck[5] * b[5][j];
-        }
-    }
-}
-
-#[inline(always)]
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-fn evaluate_impl(
+unsafe fn evaluate_avx512(
     er: &ElementRef,
     q: &[V3; 8],
     qd: &[V3; 8],
@@ -223,17 +242,185 @@ fn evaluate_impl(
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    let c = er.thickness;
+    evaluate_impl::<true, 8>(er, q, qd, ck, cd, want_h, ws, alpha, out)
+}
+
+/// `a * b + c`, fused (one rounding) in the FMA copy `F = true`, two operations in the portable
+/// one (where `mul_add` would be a slow library call). Rust never contracts `a * b + c` itself.
+#[inline(always)]
+fn madd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if F {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+/// `h[i][j] += sum_a x[a][i] y[a][j]` for all 24x24 entries (`x`, `y` are N x 24).
+#[inline(always)]
+fn add_xt_y<const F: bool, const N: usize>(h: &mut [[f64; 24]; 24], x: &[[f64; 24]; N], y: &[[f64; 24]; N]) {
+    for i in 0..24 {
+        let xi: [f64; N] = std::array::from_fn(|a| x[a][i]);
+        let hi = &mut h[i];
+        for j in 0..24 {
+            let mut v = hi[j];
+            for a in 0..N {
+                v = madd::<F>(xi[a], y[a][j], v);
+            }
+            hi[j] = v;
+        }
+    }
+}
+
+/// As `add_xt_y` for a symmetric result: only the `W`-column chunks (the vector width, 4 or 8)
+/// that hold entries on or above the diagonal (`j >= W floor(i/W)`); `mirror_upper` completes
+/// the matrix once per element.
+#[inline(always)]
+fn add_xt_y_upper<const F: bool, const W: usize, const N: usize>(
+    h: &mut [[f64; 24]; 24],
+    x: &[[f64; 24]; N],
+    y: &[[f64; 24]; N],
+) {
+    // row blocks of W: the chunk range of each block is a compile-time constant once unrolled
+    for ib in 0..24 / W {
+        for i in W * ib..W * (ib + 1) {
+            let xi: [f64; N] = std::array::from_fn(|a| x[a][i]);
+            let hi = &mut h[i];
+            for c in ib..24 / W {
+                for l in 0..W {
+                    let j = W * c + l;
+                    let mut v = hi[j];
+                    for a in 0..N {
+                        v = madd::<F>(xi[a], y[a][j], v);
+                    }
+                    hi[j] = v;
+                }
+            }
+        }
+    }
+}
+
+/// Copies the strict upper triangle onto the lower one.
+#[inline(always)]
+fn mirror_upper(h: &mut [[f64; 24]; 24]) {
+    for i in 1..24 {
+        for j in 0..i {
+            h[i][j] = h[j][i];
+        }
+    }
+}
+
+/// `out = w c b` for a 6x6 `c` and a 6x24 `b`.
+#[inline(always)]
+fn c_times_b<const F: bool>(c: &[[f64; 6]; 6], b: &[[f64; 24]; 6], w: f64, out: &mut [[f64; 24]; 6]) {
+    for a in 0..6 {
+        let ca: [f64; 6] = std::array::from_fn(|k| c[a][k] * w);
+        for j in 0..24 {
+            let mut v = ca[0] * b[0][j];
+            for k in 1..6 {
+                v = madd::<F>(ca[k], b[k][j], v);
+            }
+            out[a][j] = v;
+        }
+    }
+}
+
+/// `g[k][j] += w sum_a cg[a][k] b[a][j]` (5x24).
+#[inline(always)]
+fn add_cgt_b<const F: bool>(g: &mut [[f64; 24]; 5], cg: &[[f64; 5]; 6], b: &[[f64; 24]; 6], w: f64) {
+    for k in 0..5 {
+        let ck: [f64; 6] = std::array::from_fn(|a| cg[a][k] * w);
+        for j in 0..24 {
+            let mut v = g[k][j];
+            for a in 0..6 {
+                v = madd::<F>(ck[a], b[a][j], v);
+            }
+            g[k][j] = v;
+        }
+    }
+}
+
+/// `x = f kinv g` for the 5x5 `kinv` and the 5x24 `g`.
+#[inline(always)]
+fn kinv_times<const F: bool>(kinv: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -> [[f64; 24]; 5] {
+    let mut x = [[0.0; 24]; 5];
+    for a in 0..5 {
+        let ka: [f64; 5] = std::array::from_fn(|b| f * kinv[a][b]);
+        for col in 0..24 {
+            let mut v = ka[0] * g[0][col];
+            for b in 1..5 {
+                v = madd::<F>(ka[b], g[b][col], v);
+            }
+            x[a][col] = v;
+        }
+    }
+    x
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn evaluate_impl<const F: bool, const W: usize>(
+    er: &ElementRef,
+    q: &[V3; 8],
+    qd: &[V3; 8],
+    ck: f64,
+    cd: f64,
+    want_h: bool,
+    ws: &mut Workspace,
+    alpha: &mut [[f64; 5]],
+    out: &mut ElementOutput,
+) -> Result<(), KernelError> {
     let ad = er.damping;
     let damped = ad != 0.0;
-    let fr = Frames::new(q, &er.ans_s);
+    let ans = er.remedies.ans;
+    let eas = er.remedies.eas;
     let mut u = [[0.0; 3]; 8];
     for j in 0..8 {
         u[j] = sub(&q[j], &er.q0[j]);
     }
-    let fu = Frames::new(&u, &er.ans_s);
+    // Per-element ANS data: strain samples, the sampling-point derivatives of q and the ANS
+    // rows of B(q) (also the force's ANS part).
+    let fr = Frames::new(q, &er.ans_s);
+    let (samples, rows_q) = if ans {
+        let fu = Frames::new(&u, &er.ans_s);
+        (Some(AnsSamples::new(&er.q0, &u, &er.frames0, &fu, er.thickness)), Some(AnsRows::new(q, &fr, er)))
+    } else {
+        (None, None)
+    };
+    // ANS strain rates are bilinear in (q, qd) at the samples: per element too.
+    let mut rate_z = [0.0; 4];
+    let mut rate_s = [0.0; 4];
     let frd = if damped { Some(Frames::new(qd, &er.ans_s)) } else { None };
-    let ans = er.remedies.ans;
+    if let (true, Some(frd)) = (ans, &frd) {
+        let c2 = 0.25 * er.thickness * er.thickness;
+        for k in 0..4 {
+            rate_z[k] = c2 * dot(&q[2 * k + 1], &qd[2 * k + 1]);
+        }
+        let g = |p: usize, m: usize| dot(&fr.rs[p][m], &frd.rs[p][2]) + dot(&frd.rs[p][m], &fr.rs[p][2]);
+        rate_s = [g(0, 0), g(1, 0), g(2, 1), g(3, 1)];
+    }
+    // weight of the symmetric material part B^T C B: stiffness plus the damping-rate part
+    let fsym = ck + cd * ad;
+    // The damped tangent is B(q)^T C B(qbar), qbar = fsym q + ck ad qd (B is linear in its field).
+    let kd = ck * ad;
+    let mut qbar = [[0.0; 3]; 8];
+    let rows_bar = if want_h && damped {
+        for j in 0..8 {
+            for d in 0..3 {
+                qbar[j][d] = fsym * q[j][d] + kd * qd[j][d];
+            }
+        }
+        if ans {
+            Some(AnsRows::new(&qbar, &Frames::new(&qbar, &er.ans_s), er))
+        } else {
+            None
+        }
+    } else {
+        None
+    };
+    // symmetric (upper chunks + mirror) unless the velocity term makes it non-symmetric
+    let sym = !damped;
+
     out.f = [0.0; 24];
     out.energy = 0.0;
     if want_h {
@@ -253,34 +440,26 @@ fn evaluate_impl(
     // ANS stress resultants for the force: corners (thickness) and shear sampling points
     let mut fz = [0.0; 4];
     let mut fans = [0.0; 4];
-    let mut bd = [[0.0; 24]; 6];
-    let mut cbt = [[0.0; 24]; 6];
-    // weight of the symmetric material part B^T C B: stiffness plus the damping-rate part
-    let fsym = ck + cd * ad;
+    let mut b = [[0.0; 24]; 6];
+    let mut bbar = [[0.0; 24]; 6];
+    let mut cb = [[0.0; 24]; 6];
     let npl = er.points_per_layer;
-    let eas = er.remedies.eas;
     for l in 0..er.layers {
         let pts = &er.points[l * npl..(l + 1) * npl];
         let kinv = &er.eas_inv[l];
         let mut h0 = [0.0; 5];
-        // G1 = sum w (T^T C G)^T B, G2 = the same with the velocity B (damped tangent)
+        // G1 = sum w (T^T C G)^T B(q); Gbar the same with B(qbar) (damped tangent)
         let mut g1 = [[0.0; 24]; 5];
-        let mut g2 = [[0.0; 24]; 5];
+        let mut gbar = [[0.0; 24]; 5];
         for (ip, pt) in pts.iter().enumerate() {
             let gi = l * npl + ip;
-            let (r, eps) = strain(&er.q0, &u, &pt.s, &pt.r0, pt.xi, pt.eta, &er.frames0, &fu, c, ans);
-            if want_h {
-                b_matrix(q, pt, &r, &fr, er, &mut ws.b[gi]);
-            }
+            let (r, eps) = strain(&u, pt, samples.as_ref());
             ws.r[gi] = r;
             let mut eff = eps;
-            if let Some(frd) = &frd {
+            let mut rd = [[0.0; 3]; 3];
+            if damped {
                 // strain rates d(eps)/dt = B(q) qd, written out
-                let rd = [
-                    super::reference::combine(&pt.s[0], qd),
-                    super::reference::combine(&pt.s[1], qd),
-                    super::reference::combine(&pt.s[2], qd),
-                ];
+                rd = [combine(&pt.s[0], qd), combine(&pt.s[1], qd), combine(&pt.s[2], qd)];
                 let mut rate = [
                     dot(&r[0], &rd[0]),
                     dot(&r[1], &rd[1]),
@@ -290,12 +469,10 @@ fn evaluate_impl(
                     dot(&r[1], &rd[2]) + dot(&rd[1], &r[2]),
                 ];
                 if ans {
-                    let sv = values(pt.xi, pt.eta);
-                    let aw = ans_weights(pt.xi, pt.eta);
-                    rate[3] = (0..4).map(|k| sv[k] * 0.25 * c * c * dot(&q[2 * k + 1], &qd[2 * k + 1])).sum();
-                    let g = |p: usize, m: usize| dot(&fr.rs[p][m], &frd.rs[p][2]) + dot(&frd.rs[p][m], &fr.rs[p][2]);
-                    rate[4] = aw[0] * g(0, 0) + aw[1] * g(1, 0);
-                    rate[5] = aw[2] * g(2, 1) + aw[3] * g(3, 1);
+                    let (sv, aw) = (&pt.sv, &pt.aw);
+                    rate[3] = sv[0] * rate_z[0] + sv[1] * rate_z[1] + sv[2] * rate_z[2] + sv[3] * rate_z[3];
+                    rate[4] = aw[0] * rate_s[0] + aw[1] * rate_s[1];
+                    rate[5] = aw[2] * rate_s[2] + aw[3] * rate_s[3];
                 }
                 for k in 0..6 {
                     eff[k] += ad * rate[k];
@@ -312,23 +489,25 @@ fn evaluate_impl(
                 }
             }
             if want_h {
-                let bt = &ws.b[gi];
-                c_times_b(&pt.c_par, bt, w, &mut cbt);
-                add_at_b(&mut out.h, bt, &cbt, fsym);
-                if eas {
-                    add_cgt_b(&mut g1, &pt.cg_par, bt, w);
-                }
-                if let (true, Some(frd)) = (damped, &frd) {
-                    let rd = [
-                        super::reference::combine(&pt.s[0], qd),
-                        super::reference::combine(&pt.s[1], qd),
-                        super::reference::combine(&pt.s[2], qd),
-                    ];
-                    b_matrix(qd, pt, &rd, frd, er, &mut bd);
-                    // d(damping stress)/dq through B(q) qd: B^T C B(qd)
-                    add_at_b(&mut out.h, &cbt, &bd, ck * ad);
+                b_matrix(pt, &r, rows_q.as_ref(), &mut b);
+                if sym {
+                    // H += B^T (w fsym C) B, upper chunks
+                    c_times_b::<F>(&pt.c_par, &b, w * fsym, &mut cb);
+                    add_xt_y_upper::<F, W, _>(&mut out.h, &b, &cb);
                     if eas {
-                        add_cgt_b(&mut g2, &pt.cg_par, &bd, w);
+                        add_cgt_b::<F>(&mut g1, &pt.cg_par, &b, w);
+                    }
+                } else {
+                    // H += B(q)^T (w C) B(qbar): the symmetric part and d(damping stress)/dq
+                    // through B(q) qd in one product
+                    let rbar: [V3; 3] =
+                        std::array::from_fn(|m| std::array::from_fn(|d| fsym * r[m][d] + kd * rd[m][d]));
+                    b_matrix(pt, &rbar, rows_bar.as_ref(), &mut bbar);
+                    c_times_b::<F>(&pt.c_par, &bbar, w, &mut cb);
+                    add_xt_y::<F, _>(&mut out.h, &b, &cb);
+                    if eas {
+                        add_cgt_b::<F>(&mut g1, &pt.cg_par, &b, w);
+                        add_cgt_b::<F>(&mut gbar, &pt.cg_par, &bbar, w);
                     }
                 }
             }
@@ -342,24 +521,13 @@ fn evaluate_impl(
                 al[a] = -(0..5).map(|b| kinv[a][b] * h0[b]).sum::<f64>();
             }
             if want_h {
-                // H -= G1^T kaa^-1 (fsym G1 + ck ad G2)
-                let mut x = [[0.0; 24]; 5];
-                for col in 0..24 {
-                    let mut v = [0.0; 5];
-                    for a in 0..5 {
-                        v[a] = fsym * g1[a][col] + if damped { ck * ad * g2[a][col] } else { 0.0 };
-                    }
-                    for a in 0..5 {
-                        x[a][col] = (0..5).map(|b| kinv[a][b] * v[b]).sum();
-                    }
-                }
-                for i in 0..24 {
-                    let gi = [g1[0][i], g1[1][i], g1[2][i], g1[3][i], g1[4][i]];
-                    let hi = &mut out.h[i];
-                    for j in 0..24 {
-                        hi[j] -=
-                            gi[0] * x[0][j] + gi[1] * x[1][j] + gi[2] * x[2][j] + gi[3] * x[3][j] + gi[4] * x[4][j];
-                    }
+                // H -= G1^T kaa^-1 Gbar, Gbar = fsym G1 undamped (symmetric)
+                if sym {
+                    let x = kinv_times::<F>(kinv, &g1, -fsym);
+                    add_xt_y_upper::<F, W, _>(&mut out.h, &g1, &x);
+                } else {
+                    let x = kinv_times::<F>(kinv, &gbar, -1.0);
+                    add_xt_y::<F, _>(&mut out.h, &g1, &x);
                 }
             }
         }
@@ -370,7 +538,8 @@ fn evaluate_impl(
         for (ip, pt) in pts.iter().enumerate() {
             let gi = l * npl + ip;
             let eps = &ws.eps[gi];
-            let mut st = ws.stress0[gi];
+            let s0 = &ws.stress0[gi];
+            let mut st = *s0;
             let mut ga = [0.0; 6];
             for a in 0..6 {
                 ga[a] = (0..5).map(|b| pt.cg_par[a][b] * al[b]).sum();
@@ -398,21 +567,20 @@ fn evaluate_impl(
                 }
             }
             if ans {
-                let sv = values(pt.xi, pt.eta);
-                let aw = ans_weights(pt.xi, pt.eta);
                 for k in 0..4 {
-                    fz[k] += sw[3] * sv[k];
+                    fz[k] += sw[3] * pt.sv[k];
                 }
-                fans[0] += sw[4] * aw[0];
-                fans[1] += sw[4] * aw[1];
-                fans[2] += sw[5] * aw[2];
-                fans[3] += sw[5] * aw[3];
+                fans[0] += sw[4] * pt.aw[0];
+                fans[1] += sw[4] * pt.aw[1];
+                fans[2] += sw[5] * pt.aw[2];
+                fans[3] += sw[5] * pt.aw[3];
             }
             if want_energy {
                 let mut e = 0.0;
                 for a in 0..6 {
-                    let se = (0..6).map(|b| pt.c_par[a][b] * eps[b]).sum::<f64>() + 2.0 * ga[a];
-                    e += eps[a] * se;
+                    // C eps: the stored C eff when there is no rate part
+                    let ce = if damped { (0..6).map(|b| pt.c_par[a][b] * eps[b]).sum::<f64>() } else { s0[a] };
+                    e += eps[a] * (ce + 2.0 * ga[a]);
                 }
                 for a in 0..5 {
                     for b in 0..5 {
@@ -422,55 +590,51 @@ fn evaluate_impl(
                 out.energy += 0.5 * w * e;
             }
             if want_h {
+                // compatible parts sum_c S_c A_c as rank-one terms s_m (sum_n S_mn s_n)^T
                 let w = pt.w * ck;
                 let s = &pt.s;
-                // compatible in-plane parts: A0 = s_xi s_xi^T, A1 = s_eta s_eta^T, A2 = sym
-                add_sym_outer(&mut k8, &s[0], &s[0], 0.5 * w * st[0]);
-                add_sym_outer(&mut k8, &s[1], &s[1], 0.5 * w * st[1]);
-                add_sym_outer(&mut k8, &s[0], &s[1], w * st[2]);
-                if er.remedies.ans {
-                    let sv = values(pt.xi, pt.eta);
-                    let aw = ans_weights(pt.xi, pt.eta);
+                let t: [f64; 6] = std::array::from_fn(|a| w * st[a]);
+                if ans {
+                    let v: [[f64; 8]; 2] = [
+                        std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j]),
+                        std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j]),
+                    ];
+                    add_outer::<F, _>(&mut k8, &[s[0], s[1]], &v);
                     for k in 0..4 {
-                        kz[k] += w * st[3] * sv[k];
+                        kz[k] += t[3] * pt.sv[k];
                     }
-                    kans[0] += w * st[4] * aw[0];
-                    kans[1] += w * st[4] * aw[1];
-                    kans[2] += w * st[5] * aw[2];
-                    kans[3] += w * st[5] * aw[3];
+                    kans[0] += t[4] * pt.aw[0];
+                    kans[1] += t[4] * pt.aw[1];
+                    kans[2] += t[5] * pt.aw[2];
+                    kans[3] += t[5] * pt.aw[3];
                 } else {
-                    add_sym_outer(&mut k8, &s[2], &s[2], 0.5 * w * st[3]);
-                    add_sym_outer(&mut k8, &s[0], &s[2], w * st[4]);
-                    add_sym_outer(&mut k8, &s[1], &s[2], w * st[5]);
+                    let v: [[f64; 8]; 3] = [
+                        std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j] + t[4] * s[2][j]),
+                        std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j] + t[5] * s[2][j]),
+                        std::array::from_fn(|j| t[3] * s[2][j] + t[4] * s[0][j] + t[5] * s[1][j]),
+                    ];
+                    add_outer::<F, _>(&mut k8, s, &v);
                 }
             }
         }
     }
-    if ans {
-        // ANS parts of the force, once per element
-        let a = &er.ans_s;
+    if let Some(rq) = &rows_q {
+        // ANS parts of the force, once per element: sum of the ANS rows weighted by the
+        // point-summed stresses
         for k in 0..4 {
-            let f = fz[k] * 0.25 * c * c;
             for d in 0..3 {
-                out.f[3 * (2 * k + 1) + d] += f * q[2 * k + 1][d];
+                out.f[3 * (2 * k + 1) + d] += fz[k] * rq.t[k][d];
             }
         }
-        for (p, m) in [(0usize, 0usize), (1, 0), (2, 1), (3, 1)] {
-            let f = fans[p];
-            for j in 0..8 {
-                let (am, az) = (a[p][m][j], a[p][2][j]);
-                if am == 0.0 && az == 0.0 {
-                    continue;
-                }
-                for d in 0..3 {
-                    out.f[3 * j + d] += f * (am * fr.rs[p][2][d] + az * fr.rs[p][m][d]);
-                }
-            }
+        for col in 0..24 {
+            out.f[col] +=
+                fans[0] * rq.e[0][col] + fans[1] * rq.e[1][col] + fans[2] * rq.e[2][col] + fans[3] * rq.e[3][col];
         }
     }
     if want_h {
-        if er.remedies.ans {
+        if ans {
             let a = &er.ans_s;
+            let c = er.thickness;
             for k in 0..4 {
                 k8[2 * k + 1][2 * k + 1] += kz[k] * 0.25 * c * c;
             }
@@ -486,6 +650,10 @@ fn evaluate_impl(
                     out.h[3 * i + d][3 * j + d] += v;
                 }
             }
+        }
+        if sym {
+            // exactly symmetric: the upper triangle is the one computed in full
+            mirror_upper(&mut out.h);
         }
     }
     if !out.f.iter().all(|v| v.is_finite()) || !out.energy.is_finite() {

@@ -52,6 +52,10 @@ pub struct PointRef {
     pub gcg: [[f64; 5]; 5],
     /// Reference derivatives X_xi, X_eta, X_zeta at the point.
     pub r0: [V3; 3],
+    /// Shape values S_k(xi, eta): the weights of the corner thickness strains (ANS).
+    pub sv: [f64; 4],
+    /// ANS shear interpolation weights `ans_weights(xi, eta)`.
+    pub aw: [f64; 4],
 }
 
 /// Reference data of one element.
@@ -157,42 +161,59 @@ fn dprod(rm: &V3, um: &V3, rn: &V3, un: &V3) -> f64 {
     dot(rm, un) + dot(um, rn) + dot(um, un)
 }
 
-/// Parametric engineering strains at a point (reference subtracted analytically):
-/// [xx, yy, xy, zz, xz, yz], compatible in-plane terms at the point, ANS terms from the
-/// sampling points and corners (or compatible when `ans` is off). `r0` are the reference
-/// derivatives at the point, `u` the nodal displacement vectors, `fu`/`f0` the displacement
-/// and reference derivatives at the ANS sampling points. Returns the current derivatives too.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn strain(
-    q0: &[V3; 8],
-    u: &[V3; 8],
-    s: &[[f64; 8]; 3],
-    r0: &[V3; 3],
-    xi: f64,
-    eta: f64,
-    f0: &Frames,
-    fu: &Frames,
-    c: f64,
-    ans: bool,
-) -> ([V3; 3], [f64; 6]) {
+/// The ANS strain samples of an element: the parametric thickness strain at the 4 corners and
+/// the transverse shears at the 4 sampling points, reference subtracted without cancellation.
+/// Every point's ANS strains interpolate these (`strain`), so they are computed once per
+/// element and field, not once per point.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AnsSamples {
+    /// `c^2/8 (D_k.D_k - D0_k.D0_k)` at corner k (weights `PointRef::sv`).
+    pub zz: [f64; 4],
+    /// `r_xi.r_zeta - R_xi.R_zeta` at samples 0, 1 and `r_eta.r_zeta - ..` at 2, 3
+    /// (weights `PointRef::aw`).
+    pub shear: [f64; 4],
+}
+
+impl AnsSamples {
+    /// From the reference nodal vectors `q0`, the displacements `u` and the derivatives of both
+    /// at the sampling points (`f0`, `fu`); `c` is the total thickness.
+    pub fn new(q0: &[V3; 8], u: &[V3; 8], f0: &Frames, fu: &Frames, c: f64) -> Self {
+        let h2 = 0.125 * c * c;
+        let mut zz = [0.0; 4];
+        for k in 0..4 {
+            zz[k] = h2 * dprod(&q0[2 * k + 1], &u[2 * k + 1], &q0[2 * k + 1], &u[2 * k + 1]);
+        }
+        let g = |p: usize, m: usize| dprod(&f0.rs[p][m], &fu.rs[p][m], &f0.rs[p][2], &fu.rs[p][2]);
+        AnsSamples { zz, shear: [g(0, 0), g(1, 0), g(2, 1), g(3, 1)] }
+    }
+}
+
+/// Parametric engineering strains at point `pt` (reference subtracted analytically):
+/// [xx, yy, xy, zz, xz, yz], compatible in-plane terms at the point, the ANS terms interpolated
+/// from the element's samples `ans` (compatible when `None`). `u` are the nodal displacement
+/// vectors. Returns the current derivatives r_xi, r_eta, r_zeta at the point too.
+#[inline(always)]
+pub(crate) fn strain(u: &[V3; 8], pt: &PointRef, ans: Option<&AnsSamples>) -> ([V3; 3], [f64; 6]) {
+    let (s, r0) = (&pt.s, &pt.r0);
     let du = [combine(&s[0], u), combine(&s[1], u), combine(&s[2], u)];
     let r = [add(&r0[0], &du[0]), add(&r0[1], &du[1]), add(&r0[2], &du[2])];
     let mut e = [
         0.5 * dprod(&r0[0], &du[0], &r0[0], &du[0]),
         0.5 * dprod(&r0[1], &du[1], &r0[1], &du[1]),
         dprod(&r0[0], &du[0], &r0[1], &du[1]),
-        0.5 * dprod(&r0[2], &du[2], &r0[2], &du[2]),
-        dprod(&r0[0], &du[0], &r0[2], &du[2]),
-        dprod(&r0[1], &du[1], &r0[2], &du[2]),
+        0.0,
+        0.0,
+        0.0,
     ];
-    if ans {
-        let sv = values(xi, eta);
-        let h2 = 0.125 * c * c;
-        e[3] = (0..4).map(|k| sv[k] * h2 * dprod(&q0[2 * k + 1], &u[2 * k + 1], &q0[2 * k + 1], &u[2 * k + 1])).sum();
-        let w = ans_weights(xi, eta);
-        let g = |p: usize, m: usize| dprod(&f0.rs[p][m], &fu.rs[p][m], &f0.rs[p][2], &fu.rs[p][2]);
-        e[4] = w[0] * g(0, 0) + w[1] * g(1, 0);
-        e[5] = w[2] * g(2, 1) + w[3] * g(3, 1);
+    if let Some(a) = ans {
+        let (sv, w) = (&pt.sv, &pt.aw);
+        e[3] = sv[0] * a.zz[0] + sv[1] * a.zz[1] + sv[2] * a.zz[2] + sv[3] * a.zz[3];
+        e[4] = w[0] * a.shear[0] + w[1] * a.shear[1];
+        e[5] = w[2] * a.shear[2] + w[3] * a.shear[3];
+    } else {
+        e[3] = 0.5 * dprod(&r0[2], &du[2], &r0[2], &du[2]);
+        e[4] = dprod(&r0[0], &du[0], &r0[2], &du[2]);
+        e[5] = dprod(&r0[1], &du[1], &r0[2], &du[2]);
     }
     (r, e)
 }
@@ -330,6 +351,8 @@ impl ElementRef {
                             cg_par,
                             gcg,
                             r0: j,
+                            sv: values(*xi, *eta),
+                            aw: ans_weights(*xi, *eta),
                         });
                     }
                 }

@@ -188,3 +188,28 @@ fn inverted_element_is_refused() {
     let e = ElementRef::new(&q0, &two_layer_section(0.0), Quadrature::default(), Remedies::default());
     assert!(matches!(e, Err(GeometryError::NonPositiveJacobian { .. })));
 }
+
+#[test]
+fn tangent_symmetric_undamped_and_linear_in_weights() {
+    let q0 = curved_element();
+    let q = deformed(&q0);
+    let qd = velocity();
+    // undamped: the material, EAS and geometric parts are symmetric (mirrored exactly)
+    let er = ElementRef::new(&q0, &two_layer_section(0.0), Quadrature::default(), Remedies::default()).unwrap();
+    let h = eval(&er, &q, &qd, 0.8, 0.3).h;
+    for i in 0..24 {
+        for j in 0..24 {
+            assert_eq!(h[i][j], h[j][i], "({i}, {j})");
+        }
+    }
+    // damped: one product B(q)^T C B(qbar) stands for ck df/dq + cd df/dqd
+    let er = ElementRef::new(&q0, &two_layer_section(0.05), Quadrature::default(), Remedies::default()).unwrap();
+    let (hk, hd, h) = (eval(&er, &q, &qd, 1.0, 0.0).h, eval(&er, &q, &qd, 0.0, 1.0).h, eval(&er, &q, &qd, 0.7, 0.4).h);
+    let scale = hk.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    for i in 0..24 {
+        for j in 0..24 {
+            let e = (h[i][j] - (0.7 * hk[i][j] + 0.4 * hd[i][j])).abs();
+            assert!(e < 1e-12 * scale, "({i}, {j}): {e}");
+        }
+    }
+}
