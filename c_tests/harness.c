@@ -17,6 +17,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "model_description.h"
 
 static int passed = 0, failed = 0;
 #define CHECK(cond, ...)                                   \
@@ -110,38 +111,6 @@ static void logger_raw(fmi2ComponentEnvironment env, fmi2String name, fmi2Status
         }
     }
     snprintf(last_msg, sizeof last_msg, "%s", message);
-}
-
-/* ------------------------------------------------------------------ model description */
-static char *read_file(const char *path) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *b = malloc((size_t)n + 1);
-    if (fread(b, 1, (size_t)n, f) != (size_t)n) n = 0;
-    b[n] = 0;
-    fclose(f);
-    return b;
-}
-
-static int attr(const char *xml, const char *key, char *out, size_t n) {
-    const char *p = strstr(xml, key);
-    if (!p) return 0;
-    p += strlen(key);
-    const char *q = strchr(p, '"');
-    if (!q || (size_t)(q - p) >= n) return 0;
-    memcpy(out, p, (size_t)(q - p));
-    out[q - p] = 0;
-    return 1;
-}
-
-static fmi2ValueReference vr_of(const char *xml, const char *name) {
-    char key[256], val[32];
-    snprintf(key, sizeof key, "name=\"%s\" valueReference=\"", name);
-    if (!attr(xml, key, val, sizeof val)) return (fmi2ValueReference)-1;
-    return (fmi2ValueReference)strtoul(val, NULL, 10);
 }
 
 /* ------------------------------------------------------------------ helpers */
