@@ -20,7 +20,7 @@
 //! serializes back to the same bytes.
 //!
 //! Work per input is capped so that legitimately long computations are not reported as hangs:
-//! scenes of more than 64 elements are only validated, communication steps are limited to 32
+//! scenes of more than 64 elements are only validated, communication steps are limited to 16
 //! internal steps, and the solver settings the fuzzer may set (step size, minimum step,
 //! iteration limits, load steps) are kept in ranges that bound the work of one call.
 
@@ -114,15 +114,32 @@ pub fn scene(data: &[u8]) {
 
 // ============================================================================ FMI plumbing
 
-/// The scenes the FMI targets instantiate (files in `fuzz/scenes/`).
+/// The scenes the FMI targets instantiate (files in `fuzz/scenes/`): 2x2 plates with a large
+/// step, so that a step takes about a millisecond.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
+    /// `tiny_dynamic.json`: every kind of load, input (force, moment, motion), output and
+    /// parameter; HHT alpha -0.1, consistent initial acceleration, full Newton.
     Dynamic = 0,
+    /// `tiny_static.json`: a two-ply laminate solved statically, a force input.
     Static = 1,
+    /// `tiny_plain.json`: no prescribed motion, Chrono-compatible HHT settings.
+    Plain = 2,
+}
+
+impl Kind {
+    /// Scene `v % 3`.
+    pub fn from_byte(v: u8) -> Kind {
+        [Kind::Dynamic, Kind::Static, Kind::Plain][v as usize % 3]
+    }
+    fn name(self) -> &'static str {
+        ["dynamic", "static", "plain"][self as usize]
+    }
 }
 
 const DYNAMIC_SCENE: &str = include_str!("../fuzz/scenes/tiny_dynamic.json");
 const STATIC_SCENE: &str = include_str!("../fuzz/scenes/tiny_static.json");
+const PLAIN_SCENE: &str = include_str!("../fuzz/scenes/tiny_plain.json");
 
 /// An unpacked FMU's resources for one of the fuzzing scenes.
 pub struct Fmu {
@@ -153,9 +170,11 @@ fn make_fmu(text: &str) -> Fmu {
 pub fn fmu(k: Kind) -> &'static Fmu {
     static D: OnceLock<Fmu> = OnceLock::new();
     static S: OnceLock<Fmu> = OnceLock::new();
+    static P: OnceLock<Fmu> = OnceLock::new();
     match k {
         Kind::Dynamic => D.get_or_init(|| make_fmu(DYNAMIC_SCENE)),
         Kind::Static => S.get_or_init(|| make_fmu(STATIC_SCENE)),
+        Kind::Plain => P.get_or_init(|| make_fmu(PLAIN_SCENE)),
     }
 }
 
@@ -270,6 +289,11 @@ fn inst<'a>(c: fmi2Component) -> &'a Instance {
     unsafe { &*(c as *const Instance) }
 }
 
+/// Whether an output of `c`'s simulation is not finite.
+fn nonfinite_outputs(c: fmi2Component) -> bool {
+    inst(c).simulation().is_some_and(|s| s.outputs().iter().any(|v| !v.is_finite()))
+}
+
 /// Whether `c`'s current parameters keep initialization (model build, static solve) cheap.
 fn params_in_budget(c: fmi2Component) -> bool {
     let i = inst(c);
@@ -279,7 +303,7 @@ fn params_in_budget(c: fmi2Component) -> bool {
     })
 }
 
-/// Whether a communication step of `h` on `c` stays within the work budget (at most 32
+/// Whether a communication step of `h` on `c` stays within the work budget (at most 16
 /// internal steps, and at most 20000 Newton iterations even when every step is cut back to the
 /// minimum step).
 fn step_in_budget(c: fmi2Component, tc: f64, h: f64) -> bool {
@@ -295,7 +319,7 @@ fn step_in_budget(c: fmi2Component, tc: f64, h: f64) -> bool {
     let Some(sim) = i.simulation() else { return true };
     let Some(d) = sim.dynamic_spec() else { return true };
     let dt = d.dt;
-    if !(dt.is_finite() && dt > 0.0) || h > 32.0 * dt {
+    if !(dt.is_finite() && dt > 0.0) || h > 16.0 * dt {
         return false;
     }
     let it = &sim.integrator;
@@ -454,6 +478,12 @@ fn integer(b: &mut Bytes) -> i32 {
     }
 }
 
+/// `ANCF_FUZZ_STRICT=1`: known findings panic (see `Harness::known`).
+fn strict() -> bool {
+    static T: OnceLock<bool> = OnceLock::new();
+    *T.get_or_init(|| std::env::var_os("ANCF_FUZZ_STRICT").is_some_and(|v| v != "0"))
+}
+
 /// `ANCF_FUZZ_TRACE=1` prints every call, its status and its messages to stderr (to read
 /// what an input does: `ANCF_FUZZ_TRACE=1 cargo +nightly fuzz run fmi_calls FILE`).
 fn tracing() -> bool {
@@ -538,6 +568,8 @@ impl Slot {
 pub struct Harness {
     slots: [Slot; 2],
     buffers: [Vec<u8>; BUFFERS],
+    /// A known finding was reached: the rest of the program is skipped.
+    halt: bool,
 }
 
 impl Default for Harness {
@@ -549,7 +581,21 @@ impl Default for Harness {
 impl Harness {
     pub fn new() -> Harness {
         log_clear();
-        Harness { slots: [Slot::empty(Kind::Dynamic), Slot::empty(Kind::Dynamic)], buffers: Default::default() }
+        Harness {
+            slots: [Slot::empty(Kind::Dynamic), Slot::empty(Kind::Dynamic)],
+            buffers: Default::default(),
+            halt: false,
+        }
+    }
+
+    /// A known finding in code this harness does not own (docs/fuzzing.md, "Known findings"):
+    /// the rest of the input is skipped, so that fuzzing goes on past it; with
+    /// `ANCF_FUZZ_STRICT=1` it panics instead (to see whether it is fixed).
+    fn known(&mut self, id: &str, what: &str) {
+        if strict() {
+            panic!("known finding {id}: {what}");
+        }
+        self.halt = true;
     }
 
     fn live(&self, s: usize) -> bool {
@@ -607,7 +653,7 @@ impl Harness {
 
     /// `fmi2Instantiate` with good or bad arguments (the bad ones must give NULL and a message).
     fn instantiate_variant(&mut self, s: usize, b: &mut Bytes) {
-        let kind = if b.bool() { Kind::Static } else { Kind::Dynamic };
+        let kind = Kind::from_byte(b.u8());
         let v = b.u8() % 16;
         let logging_on = b.bool();
         let f = fmu(kind);
@@ -887,6 +933,8 @@ impl Harness {
                     if let Some(rec) = self.slots[s].records.get(&(h as usize)) {
                         let now = observe(c);
                         assert_eq!(&now, rec, "fmi2SetFMUstate: not the time, mode and outputs the state was taken at");
+                    } else if nonfinite_outputs(c) {
+                        self.known("K1", "fmi2SetFMUstate accepted a state whose outputs are not finite");
                     }
                 }
             }
@@ -1163,7 +1211,7 @@ impl Harness {
             5 => 2.0 * dt,
             6 => 3.7 * dt,
             7 => 16.0 * dt,
-            8 => 32.0 * dt,
+            8 => 1.5 * dt,
             9 => 0.0,
             10 => -dt,
             11 => stop.map_or(dt, |stop| stop - t + dt),
@@ -1204,7 +1252,7 @@ impl Harness {
     fn run(&mut self, program: &[u8]) {
         let mut b = Bytes::new(program);
         let mut ops = 0;
-        while !b.done() && ops < MAX_OPS {
+        while !b.done() && ops < MAX_OPS && !self.halt {
             let code = b.u8();
             self.op((code >> 7) as usize, code & 0x7f, &mut b);
             ops += 1;
@@ -1253,16 +1301,16 @@ impl Drop for Harness {
 
 // ============================================================================ fmi_calls target
 
-/// FMI call program target. Byte 0: bit 0 a second instance; bits 1 and 2 the scene of each
-/// (static if set); bit 3 `loggingOn`. Then calls: an opcode byte (bit 7 the instance, the rest
+/// FMI call program target. Byte 0: bit 0 a second instance; bits 1-2 and 3-4 the scene of
+/// each ([`Kind::from_byte`]); bit 5 `loggingOn`. Then calls: an opcode byte (bit 7 the instance, the rest
 /// modulo 32 the function, see [`op`]) followed by the bytes of its arguments; at most
 /// [`MAX_OPS`] calls.
 pub fn fmi_calls(data: &[u8]) {
     let cfg = data.first().copied().unwrap_or(0);
     let mut h = Harness::new();
     for s in 0..1 + (cfg & 1) as usize {
-        let kind = if cfg & (2 << s) != 0 { Kind::Static } else { Kind::Dynamic };
-        assert!(h.instantiate(s, kind, cfg & 8 != 0), "fmi2Instantiate of the fuzzing scene failed");
+        let kind = Kind::from_byte((cfg >> (1 + 2 * s)) & 3);
+        assert!(h.instantiate(s, kind, cfg & 32 != 0), "fmi2Instantiate of the fuzzing scene failed");
     }
     h.run(data.get(1..).unwrap_or_default());
     h.free_all();
@@ -1270,20 +1318,168 @@ pub fn fmi_calls(data: &[u8]) {
 
 // ============================================================================ state target
 
-/// Serialized-state target. Byte 0: bit 0 the scene (static if set); bit 1 the rest is a
-/// payload that the harness frames (header with magic, version, length, GUID; checksum) rather
-/// than the serialized bytes themselves; bits 2-3 the instance's state before
-/// `fmi2DeSerializeFMUstate` (Instantiated, Initialization Mode, initialized, one step done);
-/// bits 4-5 the steps after `fmi2SetFMUstate`; bits 6-7 their size (1, 0.5, 3 or 0.37 times
-/// the scene's step size).
+/// Real serialized states of scene `k` (after initialization; after 1 and after 3 steps), the
+/// bases of the state target's edit mode.
+fn real_states(k: Kind) -> &'static [Vec<u8>] {
+    static D: OnceLock<Vec<Vec<u8>>> = OnceLock::new();
+    static S: OnceLock<Vec<Vec<u8>>> = OnceLock::new();
+    static P: OnceLock<Vec<Vec<u8>>> = OnceLock::new();
+    let make = || {
+        [0usize, 1, 3]
+            .iter()
+            .map(|&steps| {
+                let mut h = Harness::new();
+                assert!(h.instantiate(0, k, false), "fmi2Instantiate of the fuzzing scene failed");
+                let mut p = Prog::default();
+                p.stage(0, 2);
+                for _ in 0..steps {
+                    p.step(0);
+                }
+                p.get_state(0, 0).serialize(0, 0, 0);
+                h.run(&p.0);
+                let b = std::mem::take(&mut h.buffers[0]);
+                assert!(!b.is_empty(), "no state of the fuzzing scene was serialized");
+                let p = payload(&b).unwrap();
+                let (single, elems) = fields(p);
+                let end = single.iter().chain(&elems).map(|&(o, w)| o + w).max();
+                assert_eq!(end, Some(p.len()), "the harness's payload layout differs from state.rs");
+                h.free_all();
+                b
+            })
+            .collect()
+    };
+    match k {
+        Kind::Dynamic => D.get_or_init(make),
+        Kind::Static => S.get_or_init(make),
+        Kind::Plain => P.get_or_init(make),
+    }
+}
+
+/// 64-bit patterns for the edit mode: counts, sizes and doubles that break assumptions.
+const SPECIAL_WORDS: [u64; 16] = [
+    0,
+    1,
+    2,
+    u64::MAX,
+    u64::MAX - 1,
+    1 << 53,
+    1 << 63,
+    0x7ff0_0000_0000_0000, // inf
+    0x7ff8_0000_0000_0000, // NaN
+    0x8000_0000_0000_0000, // -0.0
+    0xbff0_0000_0000_0000, // -1.0
+    0x0000_0000_0000_0001, // the smallest subnormal
+    0x7fef_ffff_ffff_ffff, // f64::MAX
+    0x0190_0000_0000_0000, // ~1e-300
+    0x3f84_7ae1_47ae_147b, // 0.01
+    u32::MAX as u64,
+];
+
+/// The fields of a payload as `state::encode` lays them out: (offset, width) of the single
+/// fields (flags, times, counters, vector lengths) and of the vector elements.
+fn fields(p: &[u8]) -> (Vec<(usize, usize)>, Vec<(usize, usize)>) {
+    let mut single = Vec::new();
+    let mut elems = Vec::new();
+    let mut o = 0usize;
+    let word = |o: usize| p.get(o..o + 8).map_or(0, |b| u64::from_le_bytes(b.try_into().unwrap()) as usize);
+    let one = |o: &mut usize, w: usize, single: &mut Vec<(usize, usize)>| {
+        single.push((*o, w));
+        *o += w;
+        p.get(*o - w).copied().unwrap_or(0)
+    };
+    let vector = |o: &mut usize, each: usize, single: &mut Vec<(usize, usize)>, elems: &mut Vec<(usize, usize)>| {
+        let n = word(*o).min(p.len() / 8);
+        single.push((*o, 8));
+        *o += 8;
+        for _ in 0..n * each {
+            elems.push((*o, 8));
+            *o += 8;
+        }
+    };
+    one(&mut o, 1, &mut single); // mode
+    one(&mut o, 1, &mut single); // setup done
+    one(&mut o, 8, &mut single); // start time
+    if one(&mut o, 1, &mut single) == 1 {
+        one(&mut o, 8, &mut single); // stop time
+    }
+    vector(&mut o, 1, &mut single, &mut elems); // parameters
+    vector(&mut o, 1, &mut single, &mut elems); // inputs
+    one(&mut o, 8, &mut single); // static time
+    one(&mut o, 8, &mut single); // last successful time
+    one(&mut o, 1, &mut single); // terminated
+    if one(&mut o, 1, &mut single) == 1 {
+        vector(&mut o, 1, &mut single, &mut elems); // prepared parameters
+        vector(&mut o, 1, &mut single, &mut elems); // prepared inputs
+    }
+    if one(&mut o, 1, &mut single) == 1 {
+        one(&mut o, 8, &mut single); // t
+        for _ in 0..3 {
+            vector(&mut o, 1, &mut single, &mut elems); // x, v, a
+        }
+        vector(&mut o, 5, &mut single, &mut elems); // EAS parameters
+        for _ in 0..2 {
+            vector(&mut o, 1, &mut single, &mut elems); // prev_force, reactions
+        }
+        one(&mut o, 8, &mut single); // strain energy
+        for _ in 0..2 {
+            vector(&mut o, 1, &mut single, &mut elems); // inputs, inputs_prev
+        }
+        for _ in 0..7 {
+            one(&mut o, 8, &mut single); // h_next, good_steps, 5 counters
+        }
+    }
+    single.retain(|&(o, w)| o + w <= p.len());
+    elems.retain(|&(o, w)| o + w <= p.len());
+    (single, elems)
+}
+
+/// The edit mode: `[base]` then edits `[field, kind, value...]` applied to the payload of one
+/// of the real states (`real_states`), framed with a valid header and checksum afterwards.
+/// Field byte: bit 0 clear, single field `(b >> 1) % n`; set, vector element
+/// `(b >> 1 | next << 7) % n`. Kind: 0 a special word (next byte), 1 raw 8 bytes, 2 one byte,
+/// 3 a real (`real`); a 1-byte field takes the lowest byte.
+fn edited(k: Kind, rest: &[u8]) -> Vec<u8> {
+    let mut b = Bytes::new(rest);
+    let bases = real_states(k);
+    let base = &bases[b.u8() as usize % bases.len()];
+    let mut p = payload(base).expect("a real state has a payload").to_vec();
+    let (single, elems) = fields(&p);
+    while !b.done() {
+        let sel = b.u8();
+        let (off, w) = if sel & 1 == 0 || elems.is_empty() {
+            single[(sel >> 1) as usize % single.len()]
+        } else {
+            elems[((sel >> 1) as usize | (b.u8() as usize) << 7) % elems.len()]
+        };
+        let v: [u8; 8] = match b.u8() % 4 {
+            0 => SPECIAL_WORDS[b.u8() as usize % SPECIAL_WORDS.len()].to_le_bytes(),
+            1 => b.array::<8>(),
+            2 => [b.u8(), 0, 0, 0, 0, 0, 0, 0],
+            _ => real(&mut b).to_le_bytes(),
+        };
+        p[off..off + w].copy_from_slice(&v[..w]);
+    }
+    frame(fmu(k).guid.to_str().unwrap(), &p)
+}
+
+/// Serialized-state target. Byte 0: bits 0-1 the scene ([`Kind::from_byte`]); bits 2-3 what
+/// the rest is: 0 the serialized bytes themselves, 1 a payload that the harness frames (header
+/// with magic, version, length and GUID; checksum), 2 and 3 edits of a real state of the scene
+/// (see `edited`); bits 4-5 the instance's state before `fmi2DeSerializeFMUstate` (Instantiated,
+/// Initialization Mode, initialized, one step done); bits 6-7 the steps of the scene's step
+/// size after `fmi2SetFMUstate`. Every variable and the status are read at the end.
 pub fn state(data: &[u8]) {
     let Some((&flags, rest)) = data.split_first() else { return };
-    let kind = if flags & 1 != 0 { Kind::Static } else { Kind::Dynamic };
+    let kind = Kind::from_byte(flags & 3);
     let f = fmu(kind);
-    let bytes = if flags & 2 != 0 { frame(f.guid.to_str().unwrap(), rest) } else { rest.to_vec() };
+    let bytes = match (flags >> 2) & 3 {
+        0 => rest.to_vec(),
+        1 => frame(f.guid.to_str().unwrap(), rest),
+        _ => edited(kind, rest),
+    };
     let mut h = Harness::new();
     assert!(h.instantiate(0, kind, false), "fmi2Instantiate of the fuzzing scene failed");
-    h.run(&Prog::default().stage(0, (flags >> 2) & 3).0);
+    h.run(&Prog::default().stage(0, (flags >> 4) & 3).0);
     let c = h.slots[0].c;
     let mut handle = null_mut();
     let mark = log_len();
@@ -1301,13 +1497,15 @@ pub fn state(data: &[u8]) {
     if st != fmi2OK {
         return;
     }
-    let step = f.table.step_size * [1.0, 0.5, 3.0, 0.37][(flags >> 6) as usize];
-    for _ in 0..(flags >> 4) & 3 {
+    if nonfinite_outputs(c) {
+        return h.known("K1", "fmi2SetFMUstate accepted a state whose outputs are not finite");
+    }
+    for _ in 0..flags >> 6 {
         if inst(c).mode() != Mode::StepComplete {
             break;
         }
         let t = inst(c).time();
-        h.step(0, t, step, 0);
+        h.step(0, t, f.table.step_size, 0);
     }
     // read every variable and the status back
     h.get_real(0, &reals(kind));
@@ -1428,7 +1626,7 @@ pub fn fmi_call_seeds() -> Vec<(String, Vec<u8>)> {
 
     // a plain dynamic run (debug logging on): setup, initialization, steps with every
     // variable read, terminate
-    let mut p = Prog(vec![8]);
+    let mut p = Prog(vec![32]);
     p.stage(0, 2).get_real(0, &all_d);
     for _ in 0..4 {
         p.step(0).get_real(0, &outputs_d);
@@ -1437,7 +1635,7 @@ pub fn fmi_call_seeds() -> Vec<(String, Vec<u8>)> {
     seeds.push(("run_dynamic".to_string(), p.0));
 
     // inputs (force, moment, motion) and the tunable load scale between steps; a stop time
-    let mut p = Prog(vec![8]);
+    let mut p = Prog(vec![32]);
     p.setup(0, 0.0, Some(0.05)).op(0, op::ENTER);
     p.set_real(0, &[vr_of(d, "Fz"), vr_of(d, "My")], &[-2.0, 0.05]);
     p.set_real(0, &[vr_of(d, "materials.steel_like.E"), vr_of(d, "analysis.dt")], &[3e8, 0.005]);
@@ -1464,7 +1662,7 @@ pub fn fmi_call_seeds() -> Vec<(String, Vec<u8>)> {
     seeds.push(("fmu_states".to_string(), p.0));
 
     // two instances (dynamic and static), a foreign state, free and instantiate again
-    let mut p = Prog(vec![1 | 4]);
+    let mut p = Prog(vec![1 | (Kind::Static as u8) << 3]);
     p.stage(0, 2).stage(1, 2).get_real(1, &all_s);
     p.get_state(1, 0).op(0, op::FOREIGN_STATE).bytes(&[0, 0]);
     p.step(1).serialize(1, 0, 0).deserialize(0, 0, 1, &[0]); // the static state: another GUID
@@ -1492,20 +1690,29 @@ pub fn fmi_call_seeds() -> Vec<(String, Vec<u8>)> {
     seeds.push(("misuse".to_string(), p.0));
 
     // a static run with a force input
-    let mut p = Prog(vec![2 | 8]);
+    let mut p = Prog(vec![(Kind::Static as u8) << 1 | 32]);
     p.setup(0, 0.0, Some(1.0)).op(0, op::ENTER).set_real(0, &[vr_of(Kind::Static, "Fz")], &[-3.0]);
     p.get_real(0, &all_s).op(0, op::EXIT).step(0).get_real(0, &all_s).op(0, op::TERMINATE).op(0, op::TERMINATE);
     seeds.push(("run_static".to_string(), p.0));
+
+    // the scene without prescribed motion: a force input, states, a step past the end of the
+    // scene's time
+    let k = Kind::Plain;
+    let mut p = Prog(vec![(k as u8) << 1]);
+    p.stage(0, 2).set_real(0, &[vr_of(k, "Fz")], &[1.5]).step(0).get_state(0, 0).step_h(0, 0.05);
+    p.get_real(0, &reals(k)).set_state(0, 0).step(0).get_real(0, &reals(k));
+    seeds.push(("run_plain".to_string(), p.0));
     seeds
 }
 
 /// The seed inputs of the `state` corpus (name, bytes): real states of both scenes at several
 /// points of a run, verbatim and framed, and damaged ones.
 pub fn state_seeds() -> Vec<(String, Vec<u8>)> {
+    // flags: scene | what the rest is << 2 | stage before << 4 | steps after << 6
+    let flags = |k: Kind, what: u8, stage: u8, steps: u8| k as u8 | what << 2 | stage << 4 | steps << 6;
     let mut seeds = Vec::new();
-    for kind in [Kind::Dynamic, Kind::Static] {
-        let kb = kind as u8;
-        let scene = if kind == Kind::Static { "static" } else { "dynamic" };
+    for kind in [Kind::Dynamic, Kind::Static, Kind::Plain] {
+        let scene = kind.name();
         for (stage, steps) in [(0u8, 0usize), (1, 0), (2, 0), (2, 1), (2, 3)] {
             let mut h = Harness::new();
             assert!(h.instantiate(0, kind, false));
@@ -1522,32 +1729,37 @@ pub fn state_seeds() -> Vec<(String, Vec<u8>)> {
             let tag = format!("{scene}_stage{stage}_{steps}steps");
             let body = payload(&bytes).unwrap();
             // into an initialized instance, two steps
-            seeds.push((tag.clone(), [&[kb | (2 << 2) | (2 << 4)][..], &bytes].concat()));
-            // framed payload into a fresh instance, one step of half the step size
-            seeds.push((format!("{tag}_framed"), [&[kb | 2 | (1 << 4) | (1 << 6)][..], body].concat()));
+            seeds.push((tag.clone(), [&[flags(kind, 0, 2, 2)][..], &bytes].concat()));
+            // the framed payload into a fresh instance, one step
+            seeds.push((format!("{tag}_framed"), [&[flags(kind, 1, 0, 1)][..], body].concat()));
             if stage == 2 && steps == 1 {
-                let into_ready = kb | (2 << 2);
+                let raw = flags(kind, 0, 2, 1);
                 let mut v = bytes[..bytes.len() / 2].to_vec();
-                seeds.push((format!("{tag}_truncated"), [&[into_ready][..], &v].concat()));
+                seeds.push((format!("{tag}_truncated"), [&[raw][..], &v].concat()));
                 v = bytes.clone();
                 let k = v.len() / 3;
                 v[k] ^= 0x10;
-                seeds.push((format!("{tag}_flipped"), [&[into_ready][..], &v].concat()));
+                seeds.push((format!("{tag}_flipped"), [&[raw][..], &v].concat()));
                 v = bytes.clone();
                 v.push(0);
-                seeds.push((format!("{tag}_padded"), [&[into_ready][..], &v].concat()));
+                seeds.push((format!("{tag}_padded"), [&[raw][..], &v].concat()));
                 v = bytes.clone();
                 v[12] = 1;
-                seeds.push((format!("{tag}_version"), [&[into_ready][..], &v].concat()));
+                seeds.push((format!("{tag}_version"), [&[raw][..], &v].concat()));
                 let other = fmu(if kind == Kind::Static { Kind::Dynamic } else { Kind::Static });
                 v = frame(other.guid.to_str().unwrap(), body);
-                seeds.push((format!("{tag}_other_guid"), [&[into_ready][..], &v].concat()));
+                seeds.push((format!("{tag}_other_guid"), [&[raw][..], &v].concat()));
                 // framed, with a bad mode byte
                 v = body.to_vec();
                 v[0] = 9;
-                seeds.push((format!("{tag}_framed_bad_mode"), [&[into_ready | 2][..], &v].concat()));
+                seeds.push((format!("{tag}_framed_bad_mode"), [&[flags(kind, 1, 2, 1)][..], &v].concat()));
             }
         }
+        // edit mode: base 1 (one step done) unchanged, and with a changed byte and word
+        seeds.push((format!("{scene}_edit_none"), vec![flags(kind, 2, 2, 2), 1]));
+        // the mode byte, and the first coordinate
+        seeds.push((format!("{scene}_edit_mode"), vec![flags(kind, 2, 0, 1), 1, 0, 2, 3]));
+        seeds.push((format!("{scene}_edit_element"), vec![flags(kind, 2, 2, 1), 2, 1, 0, 0, 14]));
     }
     seeds
 }

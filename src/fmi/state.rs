@@ -205,10 +205,27 @@ fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
     } else {
         None
     };
-    let all_finite = [start_time, static_time, last_successful_time].iter().all(|x| x.is_finite())
-        && params.iter().chain(&inputs).all(|x| x.is_finite());
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let all_finite = finite(&[start_time, static_time, last_successful_time])
+        && stop_time.is_none_or(f64::is_finite)
+        && finite(&params)
+        && finite(&inputs)
+        && prepared.as_ref().is_none_or(|(p, i)| finite(p) && finite(i));
     if !all_finite {
         return Err("corrupted state: non-finite time, parameter or input".into());
+    }
+    // The FMU never saves a non-finite simulation value (a step that produces one is rolled
+    // back): restored, it would give non-finite outputs with fmi2OK.
+    if let Some(ss) = &sim {
+        let st = &ss.state;
+        let ok = finite(&[st.t, st.strain_energy, st.h_next])
+            && [&st.x, &st.v, &st.a, &st.prev_force, &st.reactions, &st.inputs, &st.inputs_prev]
+                .iter()
+                .all(|v| finite(v))
+            && st.eas.iter().all(|e| finite(e));
+        if !ok {
+            return Err("corrupted state: non-finite simulation value (time, coordinates, forces or step size)".into());
+        }
     }
     let run = Run {
         mode,
