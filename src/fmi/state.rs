@@ -17,6 +17,8 @@ use crate::simulation::State;
 
 pub const MAGIC: &[u8; 12] = b"ANCFSHELLFMU";
 pub const FORMAT_VERSION: u32 = 2;
+/// The largest step or iteration count a state may hold.
+pub const MAX_COUNT: u64 = 1 << 53;
 
 struct W(Vec<u8>);
 
@@ -180,11 +182,16 @@ fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
         let s_inputs = r.vec()?;
         let inputs_prev = r.vec()?;
         let h_next = r.f64()?;
-        let good_steps = r.u64()? as usize;
+        let good_steps = r.u64()?;
         let mut counters = [0u64; 5];
         for c in &mut counters {
             *c = r.u64()?;
         }
+        // counts the solver increments: no run gets near 2^53 (an overflow would panic or wrap)
+        if good_steps > MAX_COUNT || counters.iter().any(|&c| c > MAX_COUNT) {
+            return Err(format!("corrupted state: a step or iteration count above {MAX_COUNT}"));
+        }
+        let good_steps = good_steps as usize;
         Some(SimSnapshot {
             state: State {
                 t,
