@@ -478,12 +478,6 @@ fn integer(b: &mut Bytes) -> i32 {
     }
 }
 
-/// `ANCF_FUZZ_STRICT=1`: known findings panic (see `Harness::known`).
-fn strict() -> bool {
-    static T: OnceLock<bool> = OnceLock::new();
-    *T.get_or_init(|| std::env::var_os("ANCF_FUZZ_STRICT").is_some_and(|v| v != "0"))
-}
-
 /// `ANCF_FUZZ_TRACE=1` prints every call, its status and its messages to stderr (to read
 /// what an input does: `ANCF_FUZZ_TRACE=1 cargo +nightly fuzz run fmi_calls FILE`).
 fn tracing() -> bool {
@@ -568,8 +562,6 @@ impl Slot {
 pub struct Harness {
     slots: [Slot; 2],
     buffers: [Vec<u8>; BUFFERS],
-    /// A known finding was reached: the rest of the program is skipped.
-    halt: bool,
 }
 
 impl Default for Harness {
@@ -581,21 +573,7 @@ impl Default for Harness {
 impl Harness {
     pub fn new() -> Harness {
         log_clear();
-        Harness {
-            slots: [Slot::empty(Kind::Dynamic), Slot::empty(Kind::Dynamic)],
-            buffers: Default::default(),
-            halt: false,
-        }
-    }
-
-    /// A known finding in code this harness does not own (docs/fuzzing.md, "Known findings"):
-    /// the rest of the input is skipped, so that fuzzing goes on past it; with
-    /// `ANCF_FUZZ_STRICT=1` it panics instead (to see whether it is fixed).
-    fn known(&mut self, id: &str, what: &str) {
-        if strict() {
-            panic!("known finding {id}: {what}");
-        }
-        self.halt = true;
+        Harness { slots: [Slot::empty(Kind::Dynamic), Slot::empty(Kind::Dynamic)], buffers: Default::default() }
     }
 
     fn live(&self, s: usize) -> bool {
@@ -934,7 +912,7 @@ impl Harness {
                         let now = observe(c);
                         assert_eq!(&now, rec, "fmi2SetFMUstate: not the time, mode and outputs the state was taken at");
                     } else if nonfinite_outputs(c) {
-                        self.known("K1", "fmi2SetFMUstate accepted a state whose outputs are not finite");
+                        panic!("fmi2SetFMUstate accepted a state whose outputs are not finite");
                     }
                 }
             }
@@ -1252,8 +1230,11 @@ impl Harness {
     fn run(&mut self, program: &[u8]) {
         let mut b = Bytes::new(program);
         let mut ops = 0;
-        while !b.done() && ops < MAX_OPS && !self.halt {
+        while !b.done() && ops < MAX_OPS {
             let code = b.u8();
+            if tracing() {
+                eprintln!("[{}] op {} at byte {}", code >> 7, (code & 0x7f) % 32, b.p - 1);
+            }
             self.op((code >> 7) as usize, code & 0x7f, &mut b);
             ops += 1;
         }
@@ -1498,7 +1479,7 @@ pub fn state(data: &[u8]) {
         return;
     }
     if nonfinite_outputs(c) {
-        return h.known("K1", "fmi2SetFMUstate accepted a state whose outputs are not finite");
+        panic!("fmi2SetFMUstate accepted a state whose outputs are not finite");
     }
     for _ in 0..flags >> 6 {
         if inst(c).mode() != Mode::StepComplete {

@@ -88,6 +88,9 @@ pub enum SolveError {
     NoConvergence { t: f64, h: f64, reason: String },
     /// A static load increment could not be completed.
     StaticFailed { load_factor: f64, reason: String },
+    /// The internal step is below the resolution of f64 at the current time (`t + h == t`):
+    /// the time could not advance (a start time far from 0 with a small step size).
+    TimeResolution { t: f64, h: f64 },
     /// The scene's analysis does not fit the call (e.g. `step` on a static scene).
     WrongAnalysis(&'static str),
 }
@@ -101,6 +104,11 @@ impl std::fmt::Display for SolveError {
             SolveError::StaticFailed { load_factor, reason } => {
                 write!(f, "static solve stopped at load factor {load_factor:.6}: {reason}")
             }
+            SolveError::TimeResolution { t, h } => write!(
+                f,
+                "the time cannot advance: at t = {t} s a step of {h:e} s is below the resolution of a \
+                 64-bit float (t + h == t); start nearer t = 0 or use a larger step"
+            ),
             SolveError::WrongAnalysis(s) => write!(f, "{s}"),
         }
     }

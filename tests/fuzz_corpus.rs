@@ -51,6 +51,28 @@ fn fmi_calls_corpus() {
     replay("fmi_calls", fuzzing::fmi_calls);
 }
 
+/// The inputs of fixed findings (`fuzz/regressions/<target>-<what>`) pass.
+#[test]
+fn regressions() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/regressions");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        let f: fn(&[u8]) = match name.split_once('-').map(|(t, _)| t) {
+            Some("scene") => fuzzing::scene,
+            Some("state") => fuzzing::state,
+            Some("fmi_calls") => fuzzing::fmi_calls,
+            _ => panic!("{}: not named <target>-<what>", p.display()),
+        };
+        let data = std::fs::read(&p).unwrap();
+        let r = std::panic::catch_unwind(|| f(&data));
+        assert!(r.is_ok(), "regression {} fails again", p.display());
+        n += 1;
+    }
+    assert!(n >= 3, "only {n} regression inputs");
+}
+
 /// The generated seeds still pass (and are what the committed files hold).
 #[test]
 fn generated_seeds_pass() {

@@ -221,6 +221,10 @@ fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
     if !all_finite {
         return Err("corrupted state: non-finite time, parameter or input".into());
     }
+    // the preparation record holds the values the simulation was built with: as many as there are
+    if prepared.as_ref().is_some_and(|(p, i)| p.len() != params.len() || i.len() != inputs.len()) {
+        return Err("corrupted state: the preparation record has another number of parameters or inputs".into());
+    }
     // The FMU never saves a non-finite simulation value (a step that produces one is rolled
     // back): restored, it would give non-finite outputs with fmi2OK.
     if let Some(ss) = &sim {
@@ -232,6 +236,11 @@ fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
             && st.eas.iter().all(|e| finite(e));
         if !ok {
             return Err("corrupted state: non-finite simulation value (time, coordinates, forces or step size)".into());
+        }
+        // the next internal step: a step of zero (or less) would never reach the end of the
+        // communication step
+        if st.h_next <= 0.0 {
+            return Err(format!("corrupted state: next step size {} is not > 0", st.h_next));
         }
     }
     let run = Run {

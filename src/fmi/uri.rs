@@ -49,7 +49,10 @@ pub fn decode_resource_location(uri: &str) -> Option<PathBuf> {
     if u.is_empty() {
         return None;
     }
-    let path: Vec<u8> = if u.len() >= 5 && u[..5].eq_ignore_ascii_case("file:") {
+    // compare bytes: a multi-byte character may straddle byte 5 (fuzz finding: slicing the
+    // str there panicked)
+    let path: Vec<u8> = if u.as_bytes().len() >= 5 && u.as_bytes()[..5].eq_ignore_ascii_case(b"file:") {
+        // the five bytes are ASCII, so byte 5 is a character boundary
         let rest = &u[5..];
         let raw = if let Some(after) = rest.strip_prefix("//") {
             // authority: empty, "localhost", or (file:////abs) the start of the path
@@ -112,5 +115,8 @@ mod tests {
         assert_eq!(d("http://host/x"), None);
         assert_eq!(d("file://remote/x"), None);
         assert_eq!(d("file:relative"), None);
+        // a multi-byte character across byte 5 (fuzz finding): refused, no panic
+        assert_eq!(d("abcd\u{e9}"), None);
+        assert_eq!(d("file\u{e9}///tmp"), None);
     }
 }

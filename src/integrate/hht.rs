@@ -38,6 +38,15 @@ impl Simulation {
             if remaining < h * (1.0 + 1e-9) {
                 h = remaining;
             }
+            // the time must advance: at a large t a small step vanishes in rounding (fuzz
+            // finding: the loop never ended)
+            if self.state.t + h <= self.state.t {
+                let t = self.state.t;
+                self.state.clone_from(&saved);
+                self.saved = saved;
+                self.backup = backup;
+                return Err(SolveError::TimeResolution { t, h });
+            }
             loop {
                 backup.clone_from(&self.state);
                 let mut result = self.try_step(h);
