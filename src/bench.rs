@@ -21,6 +21,15 @@ pub fn cpu_name() -> String {
 }
 
 /// Median and (min, max) of repeated timings.
+/// CPU time of the calling thread (s): on a loaded machine it leaves out the time the thread
+/// waits for a core, which wall-clock time does not.
+pub fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid out-pointer; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+}
+
 pub fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     (v[v.len() / 2], v[0], v[v.len() - 1])
@@ -180,6 +189,46 @@ pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64,
         ts.push(t2.elapsed().as_secs_f64());
     }
     (asm.n, stats(te).0, stats(tf).0, stats(ts).0, setup, peak_memory_mib())
+}
+
+/// Factorization + solve of the clamped plate's tangent (n x n elements) by each linear-solver
+/// method, round-robin over the methods so that load drift hits them alike, timed in thread
+/// CPU time: (unknowns, median
+/// microseconds per factorization and solve for dense, sparse supernodal, sparse simplicial).
+pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 3]) {
+    use crate::linsolve::Method;
+    let model = Model::new(&square_plate(n, 1)).expect("model");
+    let mut asm = Assembly::new(&model);
+    let x = model.reference_state();
+    let v = vec![0.0; x.len()];
+    let mut f = vec![0.0; x.len()];
+    let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
+    asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).expect("assembly");
+    let methods = [Method::Dense, Method::Supernodal, Method::Simplicial];
+    let mut solvers: Vec<LinearSolver> =
+        methods.iter().map(|&m| LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, m)).collect();
+    let rhs0: Vec<f64> = (0..asm.n).map(|i| 1.0 + (i % 7) as f64).collect();
+    let mut rhs = rhs0.clone();
+    for s in &mut solvers {
+        // warm-up (symbolic analysis, buffers)
+        s.factorize(&asm.vals, true).expect("factorization");
+    }
+    let mut times = vec![Vec::new(); methods.len()];
+    // enough calls per sample for ~1 ms
+    let inner = (200_000 / (asm.n * asm.n / 10 + 100)).clamp(1, 200);
+    for _ in 0..repeats {
+        for (k, s) in solvers.iter_mut().enumerate() {
+            let t0 = thread_cpu_seconds();
+            for _ in 0..inner {
+                s.factorize(&asm.vals, true).expect("factorization");
+                rhs.copy_from_slice(&rhs0);
+                s.solve(&mut rhs);
+            }
+            times[k].push(1e6 * (thread_cpu_seconds() - t0) / inner as f64);
+        }
+    }
+    let med: Vec<f64> = times.into_iter().map(|t| stats(t).0).collect();
+    (asm.n, [med[0], med[1], med[2]])
 }
 
 /// Least-squares slope of log(y) against log(x).

@@ -1,7 +1,12 @@
-//! Sparse direct solver on faer: the symbolic factorization is computed once per sparsity
-//! pattern, the numeric factorization per matrix update into reused buffers. Symmetric
-//! matrices use supernodal Cholesky (LLT); unsymmetric matrices, or symmetric ones that turn
-//! out indefinite, use LU with partial pivoting.
+//! Direct solver on faer: the symbolic factorization is computed once per sparsity pattern,
+//! the numeric factorization per matrix update into reused buffers. Symmetric matrices use
+//! Cholesky (LLT); unsymmetric matrices, or symmetric ones that turn out indefinite, use LU with
+//! partial pivoting.
+//!
+//! Sparse Cholesky is supernodal: on the 6x6 node blocks of a shell's pattern it is 2-6x faster
+//! than the simplicial variant that faer's flop heuristic picks for these matrices
+//! (BENCHMARKS.md, "Linear solver"). Tiny systems (up to [`DENSE_LIMIT`] unknowns) are
+//! factorized as dense matrices.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -9,6 +14,7 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
 };
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, LuSymbolicParams, NumericLu, SymbolicLu};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
@@ -35,6 +41,44 @@ enum Factored {
     None,
     Llt,
     Lu,
+    DenseLlt,
+    DenseLu,
+}
+
+/// Up to this many unknowns the system is factorized as a dense matrix (measured crossover on
+/// the clamped plate, BENCHMARKS.md "Linear solver": dense wins at 36 unknowns, ties at 120).
+pub const DENSE_LIMIT: usize = 100;
+
+/// How the linear systems are factorized.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Dense up to [`DENSE_LIMIT`] unknowns, sparse supernodal above.
+    Auto,
+    /// Always dense (n x n storage).
+    Dense,
+    /// Always sparse supernodal.
+    Supernodal,
+    /// Always sparse simplicial.
+    Simplicial,
+}
+
+impl Method {
+    /// `ANCF_LINEAR_SOLVER=auto|dense|supernodal|simplicial` (for benchmarks); Auto otherwise.
+    pub fn from_env() -> Method {
+        match std::env::var("ANCF_LINEAR_SOLVER").as_deref() {
+            Ok("dense") => Method::Dense,
+            Ok("supernodal") => Method::Supernodal,
+            Ok("simplicial") => Method::Simplicial,
+            _ => Method::Auto,
+        }
+    }
+}
+
+/// Dense factorization storage (allocated once, reused per update).
+struct Dense {
+    a: faer::Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
 }
 
 /// Which factorization the last `factorize` call used.
@@ -55,11 +99,24 @@ pub struct LinearSolver {
     lu_num: NumericLu<usize, f64>,
     mem: MemBuffer,
     state: Factored,
+    method: Method,
+    dense: Option<Dense>,
     pub stats: LinearStats,
 }
 
 impl LinearSolver {
+    /// A solver for `n` x `n` matrices on the CSC pattern (`col_ptr`, `row_idx`; both
+    /// triangles), with the method of [`Method::from_env`].
     pub fn new(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Self {
+        Self::with_method(n, col_ptr, row_idx, Method::from_env())
+    }
+
+    pub fn with_method(n: usize, col_ptr: &[usize], row_idx: &[usize], method: Method) -> Self {
+        let method = match method {
+            Method::Auto if n <= DENSE_LIMIT => Method::Dense,
+            Method::Auto => Method::Supernodal,
+            m => m,
+        };
         LinearSolver {
             n,
             col_ptr: col_ptr.to_vec(),
@@ -70,8 +127,82 @@ impl LinearSolver {
             lu_num: NumericLu::new(),
             mem: MemBuffer::new(StackReq::EMPTY),
             state: Factored::None,
+            method,
+            dense: None,
             stats: LinearStats::default(),
         }
+    }
+
+    /// Whether the systems are factorized as dense matrices.
+    pub fn is_dense(&self) -> bool {
+        self.method == Method::Dense
+    }
+
+    /// Copies the CSC values into the dense matrix.
+    fn scatter(&mut self, vals: &[f64]) {
+        let n = self.n;
+        let d = self.dense.get_or_insert_with(|| Dense {
+            a: faer::Mat::zeros(n, n),
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+        });
+        for j in 0..n {
+            let col = d.a.col_mut(j).try_as_col_major_mut().expect("contiguous column").as_slice_mut();
+            col.fill(0.0);
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                col[self.row_idx[k]] = vals[k];
+            }
+        }
+    }
+
+    fn factorize_dense(&mut self, vals: &[f64], symmetric: bool) -> Result<(), LinearError> {
+        use faer::linalg::cholesky::llt::factor as llt;
+        use faer::linalg::lu::partial_pivoting::factor as lu;
+        let n = self.n;
+        let par = Par::Seq;
+        let req = StackReq::any_of(&[
+            llt::cholesky_in_place_scratch::<f64>(n, par, Default::default()),
+            lu::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default()),
+            faer::linalg::lu::partial_pivoting::solve::solve_in_place_scratch::<usize, f64>(n, 1, par),
+        ]);
+        self.ensure_mem(req);
+        self.scatter(vals);
+        if symmetric {
+            let d = self.dense.as_mut().unwrap();
+            let ok = llt::cholesky_in_place(
+                d.a.as_mut(),
+                LltRegularization::default(),
+                par,
+                MemStack::new(&mut self.mem),
+                Default::default(),
+            )
+            .is_ok();
+            if ok {
+                self.state = Factored::DenseLlt;
+                self.stats.llt += 1;
+                return Ok(());
+            }
+            self.stats.llt_failures += 1;
+            self.scatter(vals);
+        }
+        let d = self.dense.as_mut().unwrap();
+        lu::lu_in_place(
+            d.a.as_mut(),
+            &mut d.perm,
+            &mut d.perm_inv,
+            par,
+            MemStack::new(&mut self.mem),
+            Default::default(),
+        );
+        if (0..n).any(|i| {
+            let u = d.a[(i, i)];
+            u == 0.0 || !u.is_finite()
+        }) {
+            return Err(LinearError::Singular);
+        }
+        self.state = Factored::DenseLu;
+        self.stats.lu += 1;
+        Ok(())
     }
 
     fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
@@ -93,16 +224,22 @@ impl LinearSolver {
         if !vals.iter().all(|v| v.is_finite()) {
             return Err(LinearError::Singular);
         }
+        if self.method == Method::Dense {
+            return self.factorize_dense(vals, symmetric);
+        }
         let par = Par::Seq;
         if symmetric {
             if self.chol.is_none() {
-                let sym = factorize_symbolic_cholesky(
-                    self.symbolic(),
-                    Side::Lower,
-                    SymmetricOrdering::Amd,
-                    CholeskySymbolicParams::default(),
-                )
-                .map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
+                let params = CholeskySymbolicParams {
+                    supernodal_flop_ratio_threshold: if self.method == Method::Simplicial {
+                        SupernodalThreshold::FORCE_SIMPLICIAL
+                    } else {
+                        SupernodalThreshold::FORCE_SUPERNODAL
+                    },
+                    ..Default::default()
+                };
+                let sym = factorize_symbolic_cholesky(self.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
+                    .map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
                 self.l_vals = vec![0.0; sym.len_val()];
                 let req = StackReq::any_of(&[
                     sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
@@ -135,8 +272,16 @@ impl LinearSolver {
             self.stats.llt_failures += 1;
         }
         if self.lu.is_none() {
-            let slu = factorize_symbolic_lu(self.symbolic(), LuSymbolicParams::default())
-                .map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
+            let params = LuSymbolicParams {
+                supernodal_flop_ratio_threshold: if self.method == Method::Simplicial {
+                    SupernodalThreshold::FORCE_SIMPLICIAL
+                } else {
+                    SupernodalThreshold::FORCE_SUPERNODAL
+                },
+                ..Default::default()
+            };
+            let slu =
+                factorize_symbolic_lu(self.symbolic(), params).map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
             let req = StackReq::any_of(&[
                 slu.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
                 slu.solve_in_place_scratch::<f64>(1, par),
@@ -174,7 +319,97 @@ impl LinearSolver {
                 let lu = LuRef::new_unchecked(self.lu.as_ref().unwrap(), &self.lu_num);
                 lu.solve_in_place_with_conj(Conj::No, mat, par, MemStack::new(&mut self.mem));
             }
+            Factored::DenseLlt => {
+                let d = self.dense.as_ref().unwrap();
+                faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(
+                    d.a.as_ref(),
+                    Conj::No,
+                    mat,
+                    par,
+                    MemStack::new(&mut self.mem),
+                );
+            }
+            Factored::DenseLu => {
+                let d = self.dense.as_ref().unwrap();
+                let perm = faer::perm::PermRef::new_checked(&d.perm, &d.perm_inv, self.n);
+                faer::linalg::lu::partial_pivoting::solve::solve_in_place_with_conj(
+                    d.a.as_ref(),
+                    d.a.as_ref(),
+                    perm,
+                    Conj::No,
+                    mat,
+                    par,
+                    MemStack::new(&mut self.mem),
+                );
+            }
         }
         rhs.iter().all(|v| v.is_finite())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A block-banded n x n matrix in CSC (both triangles): SPD when `shift` is large, indefinite
+    /// when negative, unsymmetric with `skew` != 0.
+    fn matrix(n: usize, shift: f64, skew: f64) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let (mut cp, mut ri, mut v) = (vec![0], Vec::new(), Vec::new());
+        for j in 0..n {
+            for i in j.saturating_sub(7)..(j + 8).min(n) {
+                ri.push(i);
+                let d = i as f64 - j as f64;
+                let sym = if i == j { 16.0 + shift } else { 1.0 / (1.0 + d.abs()) + 0.01 * ((i * j) % 5) as f64 };
+                v.push(sym + skew * d);
+            }
+            cp.push(ri.len());
+        }
+        (cp, ri, v)
+    }
+
+    fn residual(n: usize, cp: &[usize], ri: &[usize], v: &[f64], x: &[f64], b: &[f64]) -> f64 {
+        let mut r = b.to_vec();
+        for j in 0..n {
+            for k in cp[j]..cp[j + 1] {
+                r[ri[k]] -= v[k] * x[j];
+            }
+        }
+        r.iter().map(|e| e.abs()).fold(0.0, f64::max)
+    }
+
+    /// Every method solves SPD, indefinite (LLT fails, LU takes over) and unsymmetric systems,
+    /// and reports a singular matrix.
+    #[test]
+    fn methods_agree() {
+        for n in [1, 30, 150] {
+            for (shift, skew, symmetric, want_lu) in
+                [(0.0, 0.0, true, false), (-16.5, 0.0, true, true), (0.0, 0.3, false, true)]
+            {
+                let (cp, ri, v) = matrix(n, shift, skew);
+                let b: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();
+                for m in [Method::Auto, Method::Dense, Method::Supernodal, Method::Simplicial] {
+                    let mut s = LinearSolver::with_method(n, &cp, &ri, m);
+                    let r = s.factorize(&v, symmetric);
+                    if n == 1 && shift < 0.0 {
+                        // 16 - 16.5: negative, LU handles it
+                        assert!(r.is_ok());
+                    }
+                    r.unwrap_or_else(|e| panic!("{m:?} n {n} shift {shift} skew {skew}: {e}"));
+                    let mut x = b.clone();
+                    assert!(s.solve(&mut x));
+                    let res = residual(n, &cp, &ri, &v, &x, &b);
+                    assert!(res < 1e-10, "{m:?} n {n} shift {shift} skew {skew}: residual {res:e}");
+                    assert_eq!(s.stats.lu > 0, want_lu || n == 1 && shift < 0.0, "{m:?} n {n}: {:?}", s.stats);
+                }
+            }
+        }
+        let (cp, ri, mut v) = matrix(20, 0.0, 0.0);
+        v.iter_mut().for_each(|e| *e = 0.0);
+        for m in [Method::Dense, Method::Supernodal, Method::Simplicial] {
+            // refused by the factorization (dense) or by the solve (sparse LU gives non-finite values)
+            let mut s = LinearSolver::with_method(20, &cp, &ri, m);
+            let mut x = vec![1.0; 20];
+            assert!(s.factorize(&v, true).is_err() || !s.solve(&mut x), "{m:?}");
+        }
     }
 }

@@ -10,7 +10,7 @@ const USAGE: &str = "usage:
       Runs the scene; writes a CSV (time,<outputs>) and prints a summary.
   ancf-shell package SCENE.json --out FILE.fmu [--lib libancf_shell.so]
       Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).
-  ancf-shell bench kernels|strip|scaling [sizes] [threads]|cases
+  ancf-shell bench kernels|strip|scaling [sizes] [threads]|linear [sizes]|cases
       Benchmarks (BENCHMARKS.md).
   ancf-shell extremes [--quick]
       Runs the extremes matrix and prints the tables of docs/extremes.md.";
@@ -189,10 +189,25 @@ fn cmd_bench(args: &[String]) -> ExitCode {
                 println!("\nfitted growth exponents (time ~ unknowns^p): elements + assembly {e:.2}, factorization {f:.2}, solve {s:.2}");
             }
         }
+        "linear" => {
+            let sizes: Vec<usize> = args
+                .get(1)
+                .map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect())
+                .unwrap_or(vec![2, 4, 6, 8, 10, 12, 16, 24, 32]);
+            println!(
+                "| plate | unknowns | dense (us) | sparse supernodal (us) | sparse simplicial (us) | auto picks |"
+            );
+            println!("|---|---|---|---|---|---|");
+            for &n in &sizes {
+                let (dofs, t) = linear_timing(n, 9);
+                let pick = if dofs <= ancf_shell::linsolve::DENSE_LIMIT { "dense" } else { "supernodal" };
+                println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {:.1} | {pick} |", t[0], t[1], t[2]);
+            }
+        }
         "cases" => {
             let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
-            println!("| scene | settings | simulated (s) | wall (s, median of 3) | real-time factor | ms per step | Newton it/step | tip z end |");
-            println!("|---|---|---|---|---|---|---|---|");
+            println!("| scene | settings | simulated (s) | wall (s, median of 3) | thread CPU (s, median of 3) | real-time factor (CPU) | ms per step (CPU) | Newton it/step | tip z end |");
+            println!("|---|---|---|---|---|---|---|---|---|");
             for name in ["iso_plate", "ort_cylinder"] {
                 for (label, sets) in [
                     ("Chrono-compatible (bundled)", vec![]),
@@ -203,10 +218,13 @@ fn cmd_bench(args: &[String]) -> ExitCode {
                         Err(e) => return fail(&format!("{e}")),
                     };
                     let mut walls = Vec::new();
+                    let mut cpus = Vec::new();
                     let mut last = (0.0, 0usize, 0usize);
                     for _ in 0..3 {
+                        let c0 = thread_cpu_seconds();
                         let mut sim = Simulation::new(&scene).expect("model");
                         let r = ancf_shell::run::run(&mut sim, |_| {}).expect("run");
+                        cpus.push(thread_cpu_seconds() - c0);
                         walls.push(r.wall_seconds);
                         last = (
                             r.rows.last().map(|r| r.1[2]).unwrap_or(f64::NAN),
@@ -215,21 +233,26 @@ fn cmd_bench(args: &[String]) -> ExitCode {
                         );
                     }
                     let (w, _, _) = stats(walls);
+                    let (c, _, _) = stats(cpus);
                     let t_end = match &scene.analysis {
                         ancf_shell::scene::AnalysisSpec::Dynamic(d) => d.t_end,
                         _ => 1.0,
                     };
                     println!(
-                        "| {name} | {label} | {t_end} | {w:.3} | {:.2} | {:.3} | {:.2} | {:.6} |",
-                        t_end / w,
-                        1e3 * w / last.1 as f64,
+                        "| {name} | {label} | {t_end} | {w:.3} | {c:.3} | {:.2} | {:.3} | {:.2} | {:.6} |",
+                        t_end / c,
+                        1e3 * c / last.1 as f64,
                         last.2 as f64 / last.1 as f64,
                         last.0
                     );
                 }
             }
         }
-        other => return fail(&format!("unknown benchmark '{other}' (kernels, strip, scaling [sizes], cases)")),
+        other => {
+            return fail(&format!(
+                "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], cases)"
+            ))
+        }
     }
     ExitCode::SUCCESS
 }
