@@ -1479,7 +1479,9 @@ pub fn state(data: &[u8]) {
         return;
     }
     if nonfinite_outputs(c) {
-        panic!("fmi2SetFMUstate accepted a state whose outputs are not finite");
+        let i = inst(c);
+        let out = i.simulation().map(|s| s.outputs()).unwrap_or_default();
+        panic!("fmi2SetFMUstate accepted a state whose outputs are not finite: {out:?}");
     }
     for _ in 0..flags >> 6 {
         if inst(c).mode() != Mode::StepComplete {

@@ -850,7 +850,16 @@ impl Instance {
                     self.sim = None;
                     return self.error("fmi2SetFMUstate: the FMU state does not fit this model (vector sizes)");
                 }
-                sim.state = st.clone();
+                let before = std::mem::replace(&mut sim.state, st.clone());
+                // finite values can still overflow in the outputs (fuzz finding: a coordinate
+                // of 1.8e308 gave an infinite output with fmi2OK): such a state is refused
+                if let Some(k) = sim.outputs().iter().position(|v| !v.is_finite()) {
+                    sim.state = before;
+                    let name = sim.model.outputs.get(k).map(|o| o.name.clone()).unwrap_or_default();
+                    return self.error(&format!(
+                        "fmi2SetFMUstate: corrupted FMU state: output '{name}' would not be finite"
+                    ));
+                }
                 sim.forget_factorization();
                 sim.model.loads = scaled_loads(&self.base_loads, scale);
                 let c = ss.counters;
