@@ -64,7 +64,8 @@ fn element(layers: usize, damping: f64) -> (ElementRef, [V3; 8], [V3; 8]) {
     (er, q, qd)
 }
 
-/// Microseconds per element call: (force only, force + tangent) for `layers` plies.
+/// Microseconds of thread CPU time per element call: (force only, force + tangent) for
+/// `layers` plies.
 pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) -> ((f64, f64, f64), (f64, f64, f64)) {
     let (er, q, qd) = element(layers, damping);
     let mut ws = Workspace::new(er.points.len());
@@ -73,13 +74,13 @@ pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) 
     let mut run = |want_h: bool| {
         let mut times = Vec::new();
         for r in 0..repeats + 1 {
-            let t0 = Instant::now();
+            let t0 = thread_cpu_seconds();
             for _ in 0..calls {
                 evaluate(&er, &q, &qd, 1.0, 0.01, want_h, &mut ws, &mut alpha, &mut out).unwrap();
                 std::hint::black_box(&out);
             }
             if r > 0 {
-                times.push(t0.elapsed().as_secs_f64() * 1e6 / calls as f64);
+                times.push((thread_cpu_seconds() - t0) * 1e6 / calls as f64);
             }
         }
         stats(times)

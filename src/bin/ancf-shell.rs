@@ -10,7 +10,7 @@ const USAGE: &str = "usage:
       Runs the scene; writes a CSV (time,<outputs>) and prints a summary.
   ancf-shell package SCENE.json --out FILE.fmu [--lib libancf_shell.so]
       Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).
-  ancf-shell bench kernels|strip|scaling [sizes] [threads]|linear [sizes]|cases
+  ancf-shell bench kernels|strip|scaling [sizes] [threads]|linear [sizes]|cases|accuracy
       Benchmarks (BENCHMARKS.md).
   ancf-shell extremes [--quick]
       Runs the extremes matrix and prints the tables of docs/extremes.md.";
@@ -204,6 +204,67 @@ fn cmd_bench(args: &[String]) -> ExitCode {
                 println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {:.1} | {pick} |", t[0], t[1], t[2]);
             }
         }
+        "accuracy" => {
+            // the report cases at the same accuracy: error of the tip z history against a
+            // time-converged reference of the same mesh (default HHT, dt/4, reltol 1e-8), rows
+            // every 40 ms; Chrono-compatible settings against our default HHT at longer steps
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
+            println!("| scene | settings | dt (s) | steps (cut-backs) | Newton it/step | thread CPU (s, median of 3) | max tip z error vs time-converged (% of peak) |");
+            println!("|---|---|---|---|---|---|---|");
+            for (name, dt0, dts) in [("iso_plate", 1e-3, [1e-3, 5e-3, 1e-2]), ("ort_cylinder", 2e-3, [2e-3, 5e-3, 1e-2])] {
+                let case = |sets: Vec<String>, reps: usize| -> Result<(Vec<(f64, Vec<f64>)>, f64, usize, usize, usize), String> {
+                    let mut sets = sets;
+                    sets.push("analysis.dynamic.output_interval=0.04".into());
+                    let scene = Scene::load(&root.join(format!("{name}.json")), &sets).map_err(|e| format!("{e}"))?;
+                    let mut cpus = Vec::new();
+                    let mut out = (Vec::new(), 0, 0, 0);
+                    for _ in 0..reps {
+                        let c0 = thread_cpu_seconds();
+                        let mut sim = Simulation::new(&scene).map_err(|e| format!("{e}"))?;
+                        let r = ancf_shell::run::run(&mut sim, |_| {}).map_err(|e| format!("{e}"))?;
+                        cpus.push(thread_cpu_seconds() - c0);
+                        out = (r.rows, sim.stats.steps, sim.stats.cutbacks, sim.stats.newton_iterations);
+                    }
+                    Ok((out.0, stats(cpus).0, out.1, out.2, out.3))
+                };
+                let def = |dt: f64, reltol: f64| {
+                    vec![
+                        "analysis.dynamic.integrator={}".to_string(),
+                        format!("analysis.dynamic.dt={dt}"),
+                        format!("analysis.dynamic.integrator.reltol={reltol}"),
+                    ]
+                };
+                let reference = match case(def(dt0 / 4.0, 1e-8), 1) {
+                    Ok(r) => r.0,
+                    Err(e) => return fail(&e),
+                };
+                let z = |rows: &[(f64, Vec<f64>)]| rows.iter().map(|r| r.1[2]).collect::<Vec<f64>>();
+                let zr = z(&reference);
+                let peak = zr.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let mut runs = vec![("Chrono-compatible (bundled)".to_string(), dt0, vec![])];
+                for dt in dts {
+                    runs.push(("default HHT".to_string(), dt, def(dt, 1e-4)));
+                }
+                for (label, dt, sets) in runs {
+                    match case(sets, 3) {
+                        Ok((rows, cpu, steps, cuts, its)) => {
+                            let zs = z(&rows);
+                            let err = if zs.len() == zr.len() {
+                                zs.iter().zip(&zr).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / peak
+                            } else {
+                                f64::NAN
+                            };
+                            println!(
+                                "| {name} | {label} | {dt} | {steps} ({cuts}) | {:.2} | {cpu:.3} | {:.3} |",
+                                its as f64 / steps.max(1) as f64,
+                                100.0 * err
+                            );
+                        }
+                        Err(e) => println!("| {name} | {label} | {dt} | failed: {e} | | | |"),
+                    }
+                }
+            }
+        }
         "cases" => {
             let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
             println!("| scene | settings | simulated (s) | wall (s, median of 3) | thread CPU (s, median of 3) | real-time factor (CPU) | ms per step (CPU) | Newton it/step | tip z end |");
@@ -250,7 +311,7 @@ fn cmd_bench(args: &[String]) -> ExitCode {
         }
         other => {
             return fail(&format!(
-                "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], cases)"
+                "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], cases, accuracy)"
             ))
         }
     }

@@ -380,9 +380,9 @@ fn evaluate_impl<const F: bool, const W: usize>(
     }
     // Per-element ANS data: strain samples, the sampling-point derivatives of q and the ANS
     // rows of B(q) (also the force's ANS part).
-    let fr = Frames::new(q, &er.ans_s);
+    let fr = Frames::new(q, &er.ans_t);
     let (samples, rows_q) = if ans {
-        let fu = Frames::new(&u, &er.ans_s);
+        let fu = Frames::new(&u, &er.ans_t);
         (Some(AnsSamples::new(&er.q0, &u, &er.frames0, &fu, er.thickness)), Some(AnsRows::new(q, &fr, er)))
     } else {
         (None, None)
@@ -390,7 +390,7 @@ fn evaluate_impl<const F: bool, const W: usize>(
     // ANS strain rates are bilinear in (q, qd) at the samples: per element too.
     let mut rate_z = [0.0; 4];
     let mut rate_s = [0.0; 4];
-    let frd = if damped { Some(Frames::new(qd, &er.ans_s)) } else { None };
+    let frd = if damped { Some(Frames::new(qd, &er.ans_t)) } else { None };
     if let (true, Some(frd)) = (ans, &frd) {
         let c2 = 0.25 * er.thickness * er.thickness;
         for k in 0..4 {
@@ -411,7 +411,7 @@ fn evaluate_impl<const F: bool, const W: usize>(
             }
         }
         if ans {
-            Some(AnsRows::new(&qbar, &Frames::new(&qbar, &er.ans_s), er))
+            Some(AnsRows::new(&qbar, &Frames::new(&qbar, &er.ans_t), er))
         } else {
             None
         }

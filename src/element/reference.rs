@@ -74,6 +74,8 @@ pub struct ElementRef {
     /// ANS shear sampling points: coefficient vectors at (0,-1), (0,1) for gamma_xz and
     /// (-1,0), (1,0) for gamma_yz (mid-surface).
     pub ans_s: [[[f64; 8]; 3]; 4],
+    /// `ans_s` transposed: `ans_t[j][3 p + m] = ans_s[p][m][j]` (for [`Frames::new`]).
+    pub ans_t: [[f64; 12]; 8],
     pub remedies: Remedies,
     /// Reference nodal vectors.
     pub q0: [V3; 8],
@@ -123,12 +125,38 @@ pub struct Frames {
     pub rs: [[V3; 3]; 4],
 }
 
+/// `ans_t[j][3 p + m] = ans_s[p][m][j]`.
+pub fn transpose_ans(ans_s: &[[[f64; 8]; 3]; 4]) -> [[f64; 12]; 8] {
+    let mut t = [[0.0; 12]; 8];
+    for (p, sp) in ans_s.iter().enumerate() {
+        for m in 0..3 {
+            for j in 0..8 {
+                t[j][3 * p + m] = sp[m][j];
+            }
+        }
+    }
+    t
+}
+
 impl Frames {
-    pub fn new(q: &[V3; 8], ans_s: &[[[f64; 8]; 3]; 4]) -> Self {
+    /// The 12 sampling-point derivatives of the field `q` from the transposed coefficients
+    /// (`ElementRef::ans_t`): a 12 x 8 by 8 x 3 product laid out so that the 12-long columns
+    /// vectorize; inlined so that it is compiled with the caller's SIMD features.
+    #[inline(always)]
+    pub fn new(q: &[V3; 8], ans_t: &[[f64; 12]; 8]) -> Self {
+        let mut o = [[0.0; 12]; 3];
+        for j in 0..8 {
+            for c in 0..3 {
+                let s = q[j][c];
+                for k in 0..12 {
+                    o[c][k] += ans_t[j][k] * s;
+                }
+            }
+        }
         let mut rs = [[[0.0; 3]; 3]; 4];
-        for (p, sp) in ans_s.iter().enumerate() {
+        for p in 0..4 {
             for m in 0..3 {
-                rs[p][m] = combine(&sp[m], q);
+                rs[p][m] = [o[0][3 * p + m], o[1][3 * p + m], o[2][3 * p + m]];
             }
         }
         Frames { rs }
@@ -269,7 +297,8 @@ impl ElementRef {
         for (p, xe) in samples.iter().enumerate() {
             ans_s[p] = coefficient_vectors(xe[0], xe[1], 0.0, c);
         }
-        let frames0 = Frames::new(q0, &ans_s);
+        let ans_t = transpose_ans(&ans_s);
+        let frames0 = Frames::new(q0, &ans_t);
         let mut points = Vec::new();
         for (li, layer) in section.layers.iter().enumerate() {
             let (z0, z1) = zr[li];
@@ -419,6 +448,7 @@ impl ElementRef {
             points,
             damping: section.damping,
             ans_s,
+            ans_t,
             remedies,
             eas_inv,
             q0: *q0,
