@@ -6,7 +6,7 @@
 # Needs a nightly toolchain and cargo-fuzz; installs cargo-fuzz when it is missing and crates.io
 # is reachable, and otherwise skips with a message (exit 0).
 #
-#   FUZZ_SMOKE_SECONDS=45   seconds per target (default 45)
+#   FUZZ_SMOKE_SECONDS=45   seconds per target (default 45; scripts/test.sh uses 20)
 #   FUZZ_SMOKE_TARGETS="scene state fmi_calls"
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,7 +23,11 @@ skip() {
 }
 
 command -v cargo >/dev/null 2>&1 || skip "no cargo"
-cargo +nightly --version >/dev/null 2>&1 || skip "no nightly toolchain (rustup toolchain install nightly)"
+if ! cargo +nightly --version >/dev/null 2>&1; then
+  echo "== fuzz smoke: installing a nightly toolchain"
+  rustup toolchain install nightly --profile minimal >/dev/null 2>&1 ||
+    skip "no nightly toolchain and rustup could not install one (rustup toolchain install nightly)"
+fi
 if ! cargo +nightly fuzz --version >/dev/null 2>&1; then
   echo "== fuzz smoke: installing cargo-fuzz"
   cargo install cargo-fuzz --locked || skip "cargo-fuzz is not installed and could not be installed (crates.io unreachable?)"

@@ -21,13 +21,12 @@ pub fn cpu_name() -> String {
 }
 
 /// Median and (min, max) of repeated timings.
-/// CPU time of the calling thread (s): on a loaded machine it leaves out the time the thread
-/// waits for a core, which wall-clock time does not.
-pub fn thread_cpu_seconds() -> f64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: a valid out-pointer; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+pub use crate::run::thread_cpu_seconds;
+
+/// Seconds since the first call (monotonic wall clock).
+fn wall_seconds() -> f64 {
+    static T0: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    T0.get_or_init(Instant::now).elapsed().as_secs_f64()
 }
 
 pub fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
@@ -161,7 +160,8 @@ pub fn peak_memory_mib() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// One Newton iteration of the square plate split into parts (s, median of `repeats`):
+/// One Newton iteration of the square plate split into parts (s of thread CPU time; element
+/// evaluation in wall time when `threads` > 1; median of `repeats`):
 /// (unknowns, element evaluation + assembly, numeric factorization, solve, set-up, peak MiB).
 pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64, f64, f64, f64, f64) {
     let t_setup = Instant::now();
@@ -178,16 +178,18 @@ pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64,
     let setup = t_setup.elapsed().as_secs_f64();
     let (mut te, mut tf, mut ts) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeats {
-        let t0 = Instant::now();
+        // thread CPU time with one thread (robust to machine load); wall time with more
+        let clock = |threads: usize| if threads == 1 { thread_cpu_seconds() } else { wall_seconds() };
+        let t0 = clock(threads);
         asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).expect("assembly");
-        te.push(t0.elapsed().as_secs_f64());
-        let t1 = Instant::now();
+        te.push(clock(threads) - t0);
+        let t1 = thread_cpu_seconds();
         lin.factorize(&asm.vals, true).expect("factorization");
-        tf.push(t1.elapsed().as_secs_f64());
+        tf.push(thread_cpu_seconds() - t1);
         let mut rhs: Vec<f64> = model.free.iter().map(|&g| 1.0 + f[g]).collect();
-        let t2 = Instant::now();
+        let t2 = thread_cpu_seconds();
         lin.solve(&mut rhs);
-        ts.push(t2.elapsed().as_secs_f64());
+        ts.push(thread_cpu_seconds() - t2);
     }
     (asm.n, stats(te).0, stats(tf).0, stats(ts).0, setup, peak_memory_mib())
 }
@@ -242,4 +244,77 @@ pub fn growth_exponent(x: &[f64], y: &[f64]) -> f64 {
     let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
     let sxx: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
     sxy / sxx
+}
+
+/// One run of `steps` steps of `dt` through the FMU adapter (`adapter`) or on a bare
+/// [`Simulation`], set-up included; returns the thread CPU seconds of the steps.
+pub fn fmu_steps_once(scene_path: &std::path::Path, adapter: bool, dt: f64, steps: usize) -> f64 {
+    use crate::fmi::{Instance, Logger, Sink};
+    use crate::simulation::Simulation;
+    if adapter {
+        let dir = std::env::temp_dir().join(format!("ancf-bench-fmu1-{}", std::process::id())).join("resources");
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        std::fs::copy(scene_path, dir.join(scene_path.file_name().expect("scene file"))).expect("copy scene");
+        let sink = Sink::C { logger: None, env: std::ptr::null_mut() };
+        let mut inst = Instance::new(Logger::new(sink, "bench", false), &dir, None, None).expect("instance");
+        inst.setup_experiment(None, 0.0, None);
+        inst.enter_initialization_mode();
+        inst.exit_initialization_mode();
+        let c0 = thread_cpu_seconds();
+        for k in 0..steps {
+            inst.do_step(k as f64 * dt, dt);
+        }
+        let t = thread_cpu_seconds() - c0;
+        let _ = std::fs::remove_dir_all(dir.parent().expect("parent"));
+        t
+    } else {
+        let scene = Scene::load(scene_path, &[]).expect("scene");
+        let mut sim = Simulation::new(&scene).expect("model");
+        sim.initialize().expect("initial state");
+        let c0 = thread_cpu_seconds();
+        for _ in 0..steps {
+            sim.advance(dt).expect("step");
+        }
+        thread_cpu_seconds() - c0
+    }
+}
+
+/// Thread CPU seconds of `steps` communication steps of `dt` through the FMU adapter
+/// ([`crate::fmi::Instance::do_step`], no logger) and of the same steps on a bare
+/// [`Simulation`] (`advance`), `repeats` times interleaved: (median adapter, median bare).
+pub fn fmu_adapter_timing(scene_path: &std::path::Path, dt: f64, steps: usize, repeats: usize) -> (f64, f64) {
+    use crate::fmi::{Instance, Logger, Sink};
+    use crate::simulation::Simulation;
+    let dir = std::env::temp_dir().join(format!("ancf-bench-fmu-{}", std::process::id())).join("resources");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    std::fs::copy(scene_path, dir.join(scene_path.file_name().expect("scene file"))).expect("copy scene");
+    let scene = Scene::load(scene_path, &[]).expect("scene");
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for r in 0..repeats {
+        // alternate which goes first
+        for which in [r % 2, 1 - r % 2] {
+            if which == 0 {
+                let sink = Sink::C { logger: None, env: std::ptr::null_mut() };
+                let mut inst = Instance::new(Logger::new(sink, "bench", false), &dir, None, None).expect("instance");
+                inst.setup_experiment(None, 0.0, None);
+                inst.enter_initialization_mode();
+                inst.exit_initialization_mode();
+                let c0 = thread_cpu_seconds();
+                for k in 0..steps {
+                    inst.do_step(k as f64 * dt, dt);
+                }
+                a.push(thread_cpu_seconds() - c0);
+            } else {
+                let mut sim = Simulation::new(&scene).expect("model");
+                sim.initialize().expect("initial state");
+                let c0 = thread_cpu_seconds();
+                for _ in 0..steps {
+                    sim.advance(dt).expect("step");
+                }
+                b.push(thread_cpu_seconds() - c0);
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir.parent().expect("parent"));
+    (stats(a).0, stats(b).0)
 }

@@ -828,17 +828,16 @@ impl Harness {
             op::ENTER => {
                 call!("fmi2EnterInitializationMode", fmi2EnterInitializationMode(c));
             }
-            op::EXIT => {
-                if params_in_budget(c) {
-                    let st = call!("fmi2ExitInitializationMode", fmi2ExitInitializationMode(c));
-                    if st == fmi2OK {
-                        let i = inst(c);
-                        assert_eq!(i.mode(), Mode::StepComplete);
-                        let out = i.simulation().map(|s| s.outputs()).unwrap_or_default();
-                        assert!(out.iter().all(|v| v.is_finite()), "initialized with non-finite outputs {out:?}");
-                    }
+            op::EXIT if params_in_budget(c) => {
+                let st = call!("fmi2ExitInitializationMode", fmi2ExitInitializationMode(c));
+                if st == fmi2OK {
+                    let i = inst(c);
+                    assert_eq!(i.mode(), Mode::StepComplete);
+                    let out = i.simulation().map(|s| s.outputs()).unwrap_or_default();
+                    assert!(out.iter().all(|v| v.is_finite()), "initialized with non-finite outputs {out:?}");
                 }
             }
+            op::EXIT => {}
             op::STEP => self.do_step(s, b),
             op::GET_REAL => {
                 let vrs = self.vrs(s, b);
@@ -1358,7 +1357,10 @@ const SPECIAL_WORDS: [u64; 16] = [
 
 /// The fields of a payload as `state::encode` lays them out: (offset, width) of the single
 /// fields (flags, times, counters, vector lengths) and of the vector elements.
-fn fields(p: &[u8]) -> (Vec<(usize, usize)>, Vec<(usize, usize)>) {
+/// (offset, width) of fields in a payload.
+type Spans = Vec<(usize, usize)>;
+
+fn fields(p: &[u8]) -> (Spans, Spans) {
     let mut single = Vec::new();
     let mut elems = Vec::new();
     let mut o = 0usize;

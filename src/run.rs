@@ -10,11 +10,23 @@ pub struct RunResult {
     /// (time or load factor, outputs)
     pub rows: Vec<(f64, Vec<f64>)>,
     pub wall_seconds: f64,
+    /// CPU time of the calling thread over the run (s): on a loaded machine it leaves out the
+    /// time the thread waited for a core.
+    pub cpu_seconds: f64,
+}
+
+/// CPU time of the calling thread (s).
+pub fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid out-pointer; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
 }
 
 /// Runs the scene's analysis to the end. `progress` is called with the fraction done.
 pub fn run(sim: &mut Simulation, mut progress: impl FnMut(f64)) -> Result<RunResult, SolveError> {
     let start = std::time::Instant::now();
+    let cpu0 = thread_cpu_seconds();
     let names = sim.output_names();
     let mut rows = Vec::new();
     if let Some(d) = sim.dynamic_spec().cloned() {
@@ -35,5 +47,5 @@ pub fn run(sim: &mut Simulation, mut progress: impl FnMut(f64)) -> Result<RunRes
     } else {
         sim.solve_static(|s, st| rows.push((st.load_factor, s.outputs())))?;
     }
-    Ok(RunResult { names, rows, wall_seconds: start.elapsed().as_secs_f64() })
+    Ok(RunResult { names, rows, wall_seconds: start.elapsed().as_secs_f64(), cpu_seconds: thread_cpu_seconds() - cpu0 })
 }

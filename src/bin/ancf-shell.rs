@@ -10,7 +10,7 @@ const USAGE: &str = "usage:
       Runs the scene; writes a CSV (time,<outputs>) and prints a summary.
   ancf-shell package SCENE.json --out FILE.fmu [--lib libancf_shell.so]
       Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).
-  ancf-shell bench kernels|strip|scaling [sizes] [threads]|linear [sizes]|cases|accuracy
+  ancf-shell bench kernels|strip|scaling [sizes] [threads]|linear [sizes]|cases|accuracy|fmu
       Benchmarks (BENCHMARKS.md).
   ancf-shell extremes [--quick]
       Runs the extremes matrix and prints the tables of docs/extremes.md.";
@@ -117,6 +117,7 @@ fn cmd_run(args: &[String]) -> ExitCode {
         "wall time    {:.3} s (elements and assembly {:.3} s, factorization {:.3} s, solves {:.3} s)",
         res.wall_seconds, st.time_assembly, st.time_factor, st.time_solve
     );
+    println!("cpu time     {:.3} s (thread)", res.cpu_seconds);
     if let Some((t, v)) = res.rows.last() {
         println!("final        t = {t}");
         for (n, x) in res.names.iter().zip(v) {
@@ -204,6 +205,33 @@ fn cmd_bench(args: &[String]) -> ExitCode {
                 println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {:.1} | {pick} |", t[0], t[1], t[2]);
             }
         }
+        "fmu-steps" => {
+            // one run for instruction counting (scripts/fmu_overhead_instructions.sh):
+            // bench fmu-steps adapter|bare SCENE DT STEPS
+            let (Some(mode), Some(scene), Some(dt), Some(steps)) = (
+                args.get(1),
+                args.get(2),
+                args.get(3).and_then(|v| v.parse::<f64>().ok()),
+                args.get(4).and_then(|v| v.parse::<usize>().ok()),
+            ) else {
+                return fail("usage: bench fmu-steps adapter|bare SCENE DT STEPS");
+            };
+            let t = fmu_steps_once(std::path::Path::new(scene), mode == "adapter", dt, steps);
+            println!("{mode}: {steps} steps, {t:.4} s CPU");
+        }
+        "fmu" => {
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
+            println!("| scene | steps | bare Simulation::advance (s CPU) | through the FMU adapter, do_step (s CPU) | overhead per step (us) | overhead |");
+            println!("|---|---|---|---|---|---|");
+            for (name, dt) in [("iso_plate", 1e-3), ("ort_cylinder", 2e-3)] {
+                let (fa, bare) = fmu_adapter_timing(&root.join(format!("{name}.json")), dt, 500, 7);
+                println!(
+                    "| {name} | 500 | {bare:.4} | {fa:.4} | {:.1} | {:+.2} % |",
+                    1e6 * (fa - bare) / 500.0,
+                    100.0 * (fa - bare) / bare
+                );
+            }
+        }
         "accuracy" => {
             // the report cases at the same accuracy: error of the tip z history against a
             // time-converged reference of the same mesh (default HHT, dt/4, reltol 1e-8), rows
@@ -211,8 +239,12 @@ fn cmd_bench(args: &[String]) -> ExitCode {
             let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
             println!("| scene | settings | dt (s) | steps (cut-backs) | Newton it/step | thread CPU (s, median of 3) | max tip z error vs time-converged (% of peak) |");
             println!("|---|---|---|---|---|---|---|");
-            for (name, dt0, dts) in [("iso_plate", 1e-3, [1e-3, 5e-3, 1e-2]), ("ort_cylinder", 2e-3, [2e-3, 5e-3, 1e-2])] {
-                let case = |sets: Vec<String>, reps: usize| -> Result<(Vec<(f64, Vec<f64>)>, f64, usize, usize, usize), String> {
+            for (name, dt0, dts) in
+                [("iso_plate", 1e-3, [1e-3, 5e-3, 1e-2]), ("ort_cylinder", 2e-3, [2e-3, 5e-3, 1e-2])]
+            {
+                // (rows, median CPU s, steps, cut-backs, Newton iterations)
+                type Case = (Vec<(f64, Vec<f64>)>, f64, usize, usize, usize);
+                let case = |sets: Vec<String>, reps: usize| -> Result<Case, String> {
                     let mut sets = sets;
                     sets.push("analysis.dynamic.output_interval=0.04".into());
                     let scene = Scene::load(&root.join(format!("{name}.json")), &sets).map_err(|e| format!("{e}"))?;
@@ -311,7 +343,7 @@ fn cmd_bench(args: &[String]) -> ExitCode {
         }
         other => {
             return fail(&format!(
-                "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], cases, accuracy)"
+                "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], cases, accuracy, fmu)"
             ))
         }
     }

@@ -856,9 +856,8 @@ impl Instance {
                 if let Some(k) = sim.outputs().iter().position(|v| !v.is_finite()) {
                     sim.state = before;
                     let name = sim.model.outputs.get(k).map(|o| o.name.clone()).unwrap_or_default();
-                    return self.error(&format!(
-                        "fmi2SetFMUstate: corrupted FMU state: output '{name}' would not be finite"
-                    ));
+                    return self
+                        .error(&format!("fmi2SetFMUstate: corrupted FMU state: output '{name}' would not be finite"));
                 }
                 sim.forget_factorization();
                 sim.model.loads = scaled_loads(&self.base_loads, scale);

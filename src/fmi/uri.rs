@@ -51,7 +51,7 @@ pub fn decode_resource_location(uri: &str) -> Option<PathBuf> {
     }
     // compare bytes: a multi-byte character may straddle byte 5 (fuzz finding: slicing the
     // str there panicked)
-    let path: Vec<u8> = if u.as_bytes().len() >= 5 && u.as_bytes()[..5].eq_ignore_ascii_case(b"file:") {
+    let path: Vec<u8> = if u.len() >= 5 && u.as_bytes()[..5].eq_ignore_ascii_case(b"file:") {
         // the five bytes are ASCII, so byte 5 is a character boundary
         let rest = &u[5..];
         let raw = if let Some(after) = rest.strip_prefix("//") {
