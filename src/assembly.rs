@@ -541,6 +541,28 @@ impl Assembly {
         }
     }
 
+    /// `v^T M v / 2` (J) without a work vector: element by element, plus point masses.
+    pub fn kinetic_energy(&self, model: &Model, v: &[f64]) -> f64 {
+        let mut e2 = 0.0;
+        for (e, el) in model.elements.iter().enumerate() {
+            let g = &self.elem_dofs[e];
+            for i in 0..8 {
+                for j in 0..8 {
+                    let m = el.mass8[i][j];
+                    for d in 0..3 {
+                        e2 += m * v[g[3 * i + d]] * v[g[3 * j + d]];
+                    }
+                }
+            }
+        }
+        for (node, &m) in model.point_mass.iter().enumerate() {
+            for d in 0..3 {
+                e2 += m * v[6 * node + d] * v[6 * node + d];
+            }
+        }
+        0.5 * e2
+    }
+
     /// Replaces `vals` by its symmetric part (used when a symmetric tangent is requested).
     pub fn symmetrize(&mut self) {
         for k in 0..self.vals.len() {

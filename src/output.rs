@@ -36,11 +36,7 @@ impl Simulation {
                 }
                 mom[c]
             }
-            Quantity::KineticEnergy => {
-                let mut mv = vec![0.0; s.v.len()];
-                self.asm.mass_times(&self.model, &s.v, &mut mv);
-                0.5 * mv.iter().zip(&s.v).map(|(a, b)| a * b).sum::<f64>()
-            }
+            Quantity::KineticEnergy => self.asm.kinetic_energy(&self.model, &s.v),
             Quantity::StrainEnergy => s.strain_energy,
         }
     }

@@ -66,7 +66,7 @@ impl Clone for State {
 }
 
 /// Counters of the work done.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Debug, Default, PartialEq)]
 pub struct Stats {
     pub steps: usize,
     pub newton_iterations: usize,
@@ -79,6 +79,27 @@ pub struct Stats {
     pub time_assembly: f64,
     pub time_factor: f64,
     pub time_solve: f64,
+}
+
+impl Clone for Stats {
+    fn clone(&self) -> Self {
+        let mut s = Stats::default();
+        s.clone_from(self);
+        s
+    }
+
+    /// Into the existing residual buffer (the FMU keeps a copy per step for rollback).
+    fn clone_from(&mut self, o: &Self) {
+        self.steps = o.steps;
+        self.newton_iterations = o.newton_iterations;
+        self.factorizations = o.factorizations;
+        self.cutbacks = o.cutbacks;
+        self.element_evaluations = o.element_evaluations;
+        self.last_residuals.clone_from(&o.last_residuals);
+        self.time_assembly = o.time_assembly;
+        self.time_factor = o.time_factor;
+        self.time_solve = o.time_solve;
+    }
 }
 
 /// Why a solve failed.

@@ -92,3 +92,35 @@ fn factorization_and_solve_allocate_nothing() {
     eprintln!("allocations: assembly {}, factorization {}, solve {}", a1 - a0, a2 - a1, a3 - a2);
     assert_eq!((a1 - a0, a3 - a2), (0, 0));
 }
+
+/// `fmi2DoStep` through the FMU adapter allocates nothing either (after the first steps): the
+/// rollback copy of the state lives in buffers of the instance.
+#[test]
+fn fmu_do_step_allocates_nothing() {
+    use ancf_shell::fmi::types::fmi2OK;
+    use ancf_shell::fmi::{Instance, Logger, Sink};
+    for (scene, dt) in [("iso_plate.json", 1e-3), ("ort_cylinder.json", 2e-3)] {
+        let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("alloc-{scene}")).join("resources");
+        std::fs::create_dir_all(&dir).unwrap();
+        let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes").join(scene);
+        std::fs::copy(&src, dir.join(scene)).unwrap();
+        let sink = Sink::C { logger: None, env: std::ptr::null_mut() };
+        let mut inst = Instance::new(Logger::new(sink, "alloc", false), &dir, None, None).unwrap();
+        assert_eq!(inst.setup_experiment(None, 0.0, None), fmi2OK);
+        assert_eq!(inst.enter_initialization_mode(), fmi2OK);
+        assert_eq!(inst.exit_initialization_mode(), fmi2OK);
+        let mut t = 0.0;
+        for _ in 0..5 {
+            assert_eq!(inst.do_step(t, dt), fmi2OK);
+            t = inst.time();
+        }
+        let before = allocs();
+        for _ in 0..20 {
+            assert_eq!(inst.do_step(t, dt), fmi2OK);
+            t = inst.time();
+        }
+        let n = allocs() - before;
+        eprintln!("allocations in 20 fmi2DoStep calls of {scene}: {n}");
+        assert_eq!(n, 0);
+    }
+}

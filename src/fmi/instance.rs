@@ -126,6 +126,9 @@ pub struct Instance {
     base_loads: Vec<Load>,
     /// FMU states handed out by `fmi2GetFMUstate`/`fmi2DeSerializeFMUstate` and not freed.
     pub snapshots: HashSet<usize>,
+    /// The state and counters before the step in progress (buffers reused by every
+    /// `fmi2DoStep`, so that a step allocates nothing once they have their sizes).
+    step_backup: Option<(crate::simulation::State, crate::simulation::Stats)>,
 }
 
 /// Why an instance could not be created.
@@ -240,6 +243,7 @@ impl Instance {
             sim: None,
             base_loads: Vec::new(),
             snapshots: HashSet::new(),
+            step_backup: None,
         };
         inst.log.log(
             fmi2OK,
@@ -676,22 +680,23 @@ impl Instance {
             self.run.last_successful_time = target;
             return fmi2OK;
         }
-        let inputs = self.run.inputs.clone();
         let Some(sim) = self.sim.as_mut() else {
             return self.error("fmi2DoStep: no simulation (internal)");
         };
+        let inputs = &self.run.inputs;
         // Force and moment inputs hold over the step; set before the first step they also hold
         // at the start time (the initial state is recomputed with them). Motion inputs are the
         // values to reach at the end of the step (the core moves linearly from the value at tc);
         // their value at the start time is the one set before fmi2ExitInitializationMode.
-        let loads: Vec<bool> =
-            sim.model.input_kinds.iter().map(|k| matches!(k, InputKind::Force | InputKind::Moment)).collect();
-        let is_load = |i: usize| loads[i];
+        let is_load = |kinds: &[InputKind], i: usize| matches!(kinds[i], InputKind::Force | InputKind::Moment);
         let first = sim.stats.steps == 0;
-        let initial_inputs_changed = first
-            && self.run.prepared.as_ref().is_some_and(|p| (0..inputs.len()).any(|i| is_load(i) && p.1[i] != inputs[i]));
+        let initial_inputs_changed =
+            first
+                && self.run.prepared.as_ref().is_some_and(|p| {
+                    (0..inputs.len()).any(|i| is_load(&sim.model.input_kinds, i) && p.1[i] != inputs[i])
+                });
         for (i, &v) in inputs.iter().enumerate() {
-            if is_load(i) {
+            if is_load(&sim.model.input_kinds, i) {
                 sim.set_input(i, v);
             } else {
                 sim.state.inputs[i] = v;
@@ -703,18 +708,20 @@ impl Instance {
                 let msg = format!("fmi2DoStep: the initial state with the new inputs failed: {e}");
                 return self.error(&msg);
             }
+            let inputs = self.run.inputs.clone();
             if let Some(p) = self.run.prepared.as_mut() {
                 p.1 = inputs;
             }
         }
-        let before = sim.state.clone();
-        let stats_before = sim.stats.clone();
+        let (before, stats_before) = self.step_backup.get_or_insert_with(Default::default);
+        before.clone_from(&sim.state);
+        stats_before.clone_from(&sim.stats);
         let dt = target - sim.time();
         let result = sim.advance(dt);
         let outcome = match result {
             Ok(()) => {
                 sim.state.t = target;
-                match sim.outputs().iter().position(|v| !v.is_finite()) {
+                match (0..sim.model.outputs.len()).position(|k| !sim.output(k).is_finite()) {
                     None => Ok(()),
                     Some(k) => Err(format!("output {} became non-finite", self.table.vars[self.table.outputs[k]].name)),
                 }
@@ -741,8 +748,8 @@ impl Instance {
                 // accelerations, EAS parameters, time, step-size memory) and counters; the
                 // factorization of the failed iterate is dropped, so a retry computes exactly
                 // what a fresh instance restored to this state would.
-                sim.state = before;
-                sim.stats = stats_before;
+                sim.state.clone_from(before);
+                sim.stats.clone_from(stats_before);
                 sim.forget_factorization();
                 self.run.last_successful_time = tc;
                 self.run.terminated = true;
