@@ -520,46 +520,39 @@ impl Assembly {
         }
     }
 
-    /// `out = M a` over all coordinates (elements' consistent mass plus point masses).
-    pub fn mass_times(&self, model: &Model, a: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
+    /// Calls `f(row, col, m)` for every entry of the mass matrix over all coordinates: the
+    /// elements' consistent mass (8x8 per element, the same for the 3 components) and the
+    /// point masses (diagonal).
+    #[inline]
+    fn for_each_mass(&self, model: &Model, mut f: impl FnMut(usize, usize, f64)) {
         for (e, el) in model.elements.iter().enumerate() {
             let g = &self.elem_dofs[e];
             for i in 0..8 {
                 for j in 0..8 {
                     let m = el.mass8[i][j];
                     for d in 0..3 {
-                        out[g[3 * i + d]] += m * a[g[3 * j + d]];
+                        f(g[3 * i + d], g[3 * j + d], m);
                     }
                 }
             }
         }
         for (node, &m) in model.point_mass.iter().enumerate() {
             for d in 0..3 {
-                out[6 * node + d] += m * a[6 * node + d];
+                f(6 * node + d, 6 * node + d, m);
             }
         }
     }
 
-    /// `v^T M v / 2` (J) without a work vector: element by element, plus point masses.
+    /// `out = M a` over all coordinates (elements' consistent mass plus point masses).
+    pub fn mass_times(&self, model: &Model, a: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        self.for_each_mass(model, |r, c, m| out[r] += m * a[c]);
+    }
+
+    /// `v^T M v / 2` (J) without a work vector.
     pub fn kinetic_energy(&self, model: &Model, v: &[f64]) -> f64 {
         let mut e2 = 0.0;
-        for (e, el) in model.elements.iter().enumerate() {
-            let g = &self.elem_dofs[e];
-            for i in 0..8 {
-                for j in 0..8 {
-                    let m = el.mass8[i][j];
-                    for d in 0..3 {
-                        e2 += m * v[g[3 * i + d]] * v[g[3 * j + d]];
-                    }
-                }
-            }
-        }
-        for (node, &m) in model.point_mass.iter().enumerate() {
-            for d in 0..3 {
-                e2 += m * v[6 * node + d] * v[6 * node + d];
-            }
-        }
+        self.for_each_mass(model, |r, c, m| e2 += m * v[r] * v[c]);
         0.5 * e2
     }
 

@@ -281,40 +281,19 @@ pub fn fmu_steps_once(scene_path: &std::path::Path, adapter: bool, dt: f64, step
 
 /// Thread CPU seconds of `steps` communication steps of `dt` through the FMU adapter
 /// ([`crate::fmi::Instance::do_step`], no logger) and of the same steps on a bare
-/// [`Simulation`] (`advance`), `repeats` times interleaved: (median adapter, median bare).
+/// [`Simulation`] (`advance`), `repeats` times, alternating which goes first: (median adapter,
+/// median bare).
 pub fn fmu_adapter_timing(scene_path: &std::path::Path, dt: f64, steps: usize, repeats: usize) -> (f64, f64) {
-    use crate::fmi::{Instance, Logger, Sink};
-    use crate::simulation::Simulation;
-    let dir = std::env::temp_dir().join(format!("ancf-bench-fmu-{}", std::process::id())).join("resources");
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    std::fs::copy(scene_path, dir.join(scene_path.file_name().expect("scene file"))).expect("copy scene");
-    let scene = Scene::load(scene_path, &[]).expect("scene");
     let (mut a, mut b) = (Vec::new(), Vec::new());
     for r in 0..repeats {
-        // alternate which goes first
-        for which in [r % 2, 1 - r % 2] {
-            if which == 0 {
-                let sink = Sink::C { logger: None, env: std::ptr::null_mut() };
-                let mut inst = Instance::new(Logger::new(sink, "bench", false), &dir, None, None).expect("instance");
-                inst.setup_experiment(None, 0.0, None);
-                inst.enter_initialization_mode();
-                inst.exit_initialization_mode();
-                let c0 = thread_cpu_seconds();
-                for k in 0..steps {
-                    inst.do_step(k as f64 * dt, dt);
-                }
-                a.push(thread_cpu_seconds() - c0);
+        for adapter in [r % 2 == 0, r % 2 == 1] {
+            let t = fmu_steps_once(scene_path, adapter, dt, steps);
+            if adapter {
+                a.push(t)
             } else {
-                let mut sim = Simulation::new(&scene).expect("model");
-                sim.initialize().expect("initial state");
-                let c0 = thread_cpu_seconds();
-                for _ in 0..steps {
-                    sim.advance(dt).expect("step");
-                }
-                b.push(thread_cpu_seconds() - c0);
+                b.push(t)
             }
         }
     }
-    let _ = std::fs::remove_dir_all(dir.parent().expect("parent"));
     (stats(a).0, stats(b).0)
 }

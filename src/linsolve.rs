@@ -138,6 +138,27 @@ impl LinearSolver {
         self.method == Method::Dense
     }
 
+    /// Supernodal unless the simplicial variant is asked for (faer's own heuristic picks
+    /// simplicial for shell patterns, which is slower there).
+    fn supernodal_threshold(&self) -> SupernodalThreshold {
+        if self.method == Method::Simplicial {
+            SupernodalThreshold::FORCE_SIMPLICIAL
+        } else {
+            SupernodalThreshold::FORCE_SUPERNODAL
+        }
+    }
+
+    /// Books a Cholesky attempt; true when it succeeded (then `kind` is the current factorization).
+    fn record_llt(&mut self, ok: bool, kind: Factored) -> bool {
+        if ok {
+            self.state = kind;
+            self.stats.llt += 1;
+        } else {
+            self.stats.llt_failures += 1;
+        }
+        ok
+    }
+
     /// Copies the CSC values into the dense matrix.
     fn scatter(&mut self, vals: &[f64]) {
         let n = self.n;
@@ -177,12 +198,9 @@ impl LinearSolver {
                 Default::default(),
             )
             .is_ok();
-            if ok {
-                self.state = Factored::DenseLlt;
-                self.stats.llt += 1;
+            if self.record_llt(ok, Factored::DenseLlt) {
                 return Ok(());
             }
-            self.stats.llt_failures += 1;
             self.scatter(vals);
         }
         let d = self.dense.as_mut().unwrap();
@@ -231,11 +249,7 @@ impl LinearSolver {
         if symmetric {
             if self.chol.is_none() {
                 let params = CholeskySymbolicParams {
-                    supernodal_flop_ratio_threshold: if self.method == Method::Simplicial {
-                        SupernodalThreshold::FORCE_SIMPLICIAL
-                    } else {
-                        SupernodalThreshold::FORCE_SUPERNODAL
-                    },
+                    supernodal_flop_ratio_threshold: self.supernodal_threshold(),
                     ..Default::default()
                 };
                 let sym = factorize_symbolic_cholesky(self.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
@@ -264,22 +278,13 @@ impl LinearSolver {
                     Default::default(),
                 )
                 .is_ok();
-            if ok {
-                self.state = Factored::Llt;
-                self.stats.llt += 1;
+            if self.record_llt(ok, Factored::Llt) {
                 return Ok(());
             }
-            self.stats.llt_failures += 1;
         }
         if self.lu.is_none() {
-            let params = LuSymbolicParams {
-                supernodal_flop_ratio_threshold: if self.method == Method::Simplicial {
-                    SupernodalThreshold::FORCE_SIMPLICIAL
-                } else {
-                    SupernodalThreshold::FORCE_SUPERNODAL
-                },
-                ..Default::default()
-            };
+            let params =
+                LuSymbolicParams { supernodal_flop_ratio_threshold: self.supernodal_threshold(), ..Default::default() };
             let slu =
                 factorize_symbolic_lu(self.symbolic(), params).map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
             let req = StackReq::any_of(&[
