@@ -291,7 +291,7 @@ fn inst<'a>(c: fmi2Component) -> &'a Instance {
 
 /// Whether an output of `c`'s simulation is not finite.
 fn nonfinite_outputs(c: fmi2Component) -> bool {
-    inst(c).simulation().is_some_and(|s| s.outputs().iter().any(|v| !v.is_finite()))
+    inst(c).simulation().is_some_and(|s| s.nonfinite_output().is_some())
 }
 
 /// Whether `c`'s current parameters keep initialization (model build, static solve) cheap.

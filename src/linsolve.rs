@@ -3,7 +3,7 @@
 //! Cholesky (LLT); unsymmetric matrices, or symmetric ones that turn out indefinite, use LU with
 //! partial pivoting.
 //!
-//! Sparse Cholesky is supernodal: on the 6x6 node blocks of a shell's pattern it is 2-6x faster
+//! Sparse Cholesky is supernodal: on the 6x6 node blocks of a shell's pattern it is 1.7-5x faster
 //! than the simplicial variant that faer's flop heuristic picks for these matrices
 //! (BENCHMARKS.md, "Linear solver"). Tiny systems (up to [`DENSE_LIMIT`] unknowns) are
 //! factorized as dense matrices.
@@ -63,6 +63,15 @@ pub enum Method {
 }
 
 impl Method {
+    /// The method used for `n` unknowns: Auto is dense up to [`DENSE_LIMIT`], supernodal above.
+    pub fn resolve(self, n: usize) -> Method {
+        match self {
+            Method::Auto if n <= DENSE_LIMIT => Method::Dense,
+            Method::Auto => Method::Supernodal,
+            m => m,
+        }
+    }
+
     /// `ANCF_LINEAR_SOLVER=auto|dense|supernodal|simplicial` (for benchmarks); Auto otherwise.
     pub fn from_env() -> Method {
         match std::env::var("ANCF_LINEAR_SOLVER").as_deref() {
@@ -112,11 +121,7 @@ impl LinearSolver {
     }
 
     pub fn with_method(n: usize, col_ptr: &[usize], row_idx: &[usize], method: Method) -> Self {
-        let method = match method {
-            Method::Auto if n <= DENSE_LIMIT => Method::Dense,
-            Method::Auto => Method::Supernodal,
-            m => m,
-        };
+        let method = method.resolve(n);
         LinearSolver {
             n,
             col_ptr: col_ptr.to_vec(),
@@ -131,11 +136,6 @@ impl LinearSolver {
             dense: None,
             stats: LinearStats::default(),
         }
-    }
-
-    /// Whether the systems are factorized as dense matrices.
-    pub fn is_dense(&self) -> bool {
-        self.method == Method::Dense
     }
 
     /// Supernodal unless the simplicial variant is asked for (faer's own heuristic picks
@@ -394,17 +394,12 @@ mod tests {
                 let b: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();
                 for m in [Method::Auto, Method::Dense, Method::Supernodal, Method::Simplicial] {
                     let mut s = LinearSolver::with_method(n, &cp, &ri, m);
-                    let r = s.factorize(&v, symmetric);
-                    if n == 1 && shift < 0.0 {
-                        // 16 - 16.5: negative, LU handles it
-                        assert!(r.is_ok());
-                    }
-                    r.unwrap_or_else(|e| panic!("{m:?} n {n} shift {shift} skew {skew}: {e}"));
+                    s.factorize(&v, symmetric).unwrap_or_else(|e| panic!("{m:?} n {n} shift {shift} skew {skew}: {e}"));
                     let mut x = b.clone();
                     assert!(s.solve(&mut x));
                     let res = residual(n, &cp, &ri, &v, &x, &b);
                     assert!(res < 1e-10, "{m:?} n {n} shift {shift} skew {skew}: residual {res:e}");
-                    assert_eq!(s.stats.lu > 0, want_lu || n == 1 && shift < 0.0, "{m:?} n {n}: {:?}", s.stats);
+                    assert_eq!(s.stats.lu > 0, want_lu, "{m:?} n {n}: {:?}", s.stats);
                 }
             }
         }

@@ -41,6 +41,12 @@ impl Simulation {
         }
     }
 
+    /// Index of the first output that is not finite, if any (no allocation: the FMU checks it
+    /// after every step and before accepting a restored state).
+    pub fn nonfinite_output(&self) -> Option<usize> {
+        (0..self.model.outputs.len()).find(|&k| !self.output(k).is_finite())
+    }
+
     /// All outputs in the scene's order.
     pub fn outputs(&self) -> Vec<f64> {
         (0..self.model.outputs.len()).map(|i| self.output(i)).collect()

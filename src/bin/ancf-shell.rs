@@ -201,7 +201,7 @@ fn cmd_bench(args: &[String]) -> ExitCode {
             println!("|---|---|---|---|---|---|");
             for &n in &sizes {
                 let (dofs, t) = linear_timing(n, 9);
-                let pick = if dofs <= ancf_shell::linsolve::DENSE_LIMIT { "dense" } else { "supernodal" };
+                let pick = format!("{:?}", ancf_shell::linsolve::Method::Auto.resolve(dofs)).to_lowercase();
                 println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {:.1} | {pick} |", t[0], t[1], t[2]);
             }
         }

@@ -721,7 +721,7 @@ impl Instance {
         let outcome = match result {
             Ok(()) => {
                 sim.state.t = target;
-                match (0..sim.model.outputs.len()).position(|k| !sim.output(k).is_finite()) {
+                match sim.nonfinite_output() {
                     None => Ok(()),
                     Some(k) => Err(format!("output {} became non-finite", self.table.vars[self.table.outputs[k]].name)),
                 }
@@ -860,7 +860,7 @@ impl Instance {
                 let before = std::mem::replace(&mut sim.state, st.clone());
                 // finite values can still overflow in the outputs (fuzz finding: a coordinate
                 // of 1.8e308 gave an infinite output with fmi2OK): such a state is refused
-                if let Some(k) = sim.outputs().iter().position(|v| !v.is_finite()) {
+                if let Some(k) = sim.nonfinite_output() {
                     sim.state = before;
                     let name = sim.model.outputs.get(k).map(|o| o.name.clone()).unwrap_or_default();
                     return self
