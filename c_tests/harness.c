@@ -144,7 +144,7 @@ static int run(fmi2Component c, int k0, double h, int n, fmi2ValueReference vz, 
 
 int main(int argc, char **argv) {
     if (argc < 4) {
-        printf("usage: %s UNPACKED_FMU_DIR MODEL_IDENTIFIER GOLDEN_FILE\n", argv[0]);
+        printf("usage: %s UNPACKED_FMU_DIR MODEL_IDENTIFIER GOLDEN_FILE [TEST_PANIC_LIBRARY]\n", argv[0]);
         return 2;
     }
     const char *dir = argv[1], *id = argv[2];
@@ -341,17 +341,37 @@ int main(int argc, char **argv) {
         F.fmi2Reset(c);
         CHECK(F.fmi2Terminate(c) == fmi2Error, "terminate in instantiated");
         F.fmi2Reset(c);
-        /* a panic inside the FMU: error status, message, instance poisoned, host alive */
-        typedef fmi2Status panicTYPE(fmi2Component);
-        panicTYPE *boom = (panicTYPE *)dlsym(lib, "ancf_shell_fmi_test_panic");
-        CHECK(boom != NULL, "test panic symbol");
-        if (boom) {
-            CHECK(boom(c) == fmi2Error && strstr(last_msg, "panic"), "panic -> fmi2Error: %s", last_msg);
-            CHECK(F.fmi2EnterInitializationMode(c) == fmi2Error, "poisoned after panic");
-            CHECK(F.fmi2Reset(c) == fmi2OK && init(c, 0.0), "usable after reset");
-        }
+        /* the shipped library has no test export */
+        CHECK(dlsym(lib, "ancf_shell_fmi_test_panic") == NULL, "test panic symbol in the shipped library");
         F.fmi2FreeInstance(c);
         CHECK(log_unescaped == 0, "%d unescaped %% in raw log messages", log_unescaped);
+    }
+
+    /* 5b. a panic inside the FMU: error status, message, instance poisoned, host alive. Needs a
+       build of the library with the test-panic feature (argv[4]), whose extra export panics
+       inside the FMI boundary. */
+    if (argc > 4) {
+        void *shipped = lib;
+        Fmi P;
+        CHECK(load(&P, argv[4]) > 0, "load %s", argv[4]);
+        void *test_lib = lib;
+        lib = shipped;
+        typedef fmi2Status panicTYPE(fmi2Component);
+        panicTYPE *boom = (panicTYPE *)dlsym(test_lib, "ancf_shell_fmi_test_panic");
+        CHECK(boom != NULL, "test panic symbol");
+        fmi2CallbackFunctions cb = {logger_formatting, NULL, NULL, NULL, &env_marker};
+        snprintf(expected_name, sizeof expected_name, "%s", "panic");
+        given_name_ptr = NULL;
+        fmi2Component p = P.fmi2Instantiate("panic", fmi2CoSimulation, guid, res_plain, &cb, fmi2False, fmi2True);
+        CHECK(p != NULL, "instantiate with the test build");
+        if (boom && p) {
+            CHECK(boom(p) == fmi2Error && strstr(last_msg, "panic"), "panic -> fmi2Error: %s", last_msg);
+            CHECK(P.fmi2EnterInitializationMode(p) == fmi2Error, "poisoned after panic");
+            CHECK(P.fmi2Reset(p) == fmi2OK && P.fmi2SetupExperiment(p, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK
+                      && P.fmi2EnterInitializationMode(p) == fmi2OK && P.fmi2ExitInitializationMode(p) == fmi2OK,
+                  "usable after reset");
+        }
+        if (p) P.fmi2FreeInstance(p);
     }
 
     /* 6. two instances at once, different parameters, independent */

@@ -155,10 +155,6 @@ fmi2Status fmi2GetStringStatus(fmi2Component c,
                                fmi2StatusKind s,
                                fmi2String *value);
 
-// Not part of FMI: panics inside the boundary of `c`, so tests can prove that a panic
-// becomes `fmi2Error`, a log message, and a poisoned instance, and never kills the host.
-fmi2Status ancf_shell_fmi_test_panic(fmi2Component c);
-
 #ifdef __cplusplus
 }  // extern "C"
 #endif  // __cplusplus

@@ -12,7 +12,7 @@ fi
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo test (Rust unit and integration tests)"
-cargo test --all-targets
+cargo test --workspace --all-targets
 if [ -x tests/fmu/run.sh ]; then
   echo "== FMU tests (tests/fmu/run.sh)"
   tests/fmu/run.sh

@@ -2,15 +2,36 @@
 //! element scatter map are built once; each evaluation adds element forces into global vectors
 //! and element matrices straight into the matrix values through the map (no allocation).
 
-use crate::element::{evaluate, ElementOutput, KernelError, Workspace};
+use crate::element::{evaluate, ElementOutput, EvalRequest, KernelError, Workspace};
 use crate::math::*;
-use crate::model::{Dof, Load, Model};
+use crate::model::{Dof, Load, Model, Quantity};
 
 /// Marks a matrix entry that belongs to a constrained coordinate.
 const SKIP: u32 = u32::MAX;
 
 /// Below this many elements per thread, threads cost more than they save.
 const PARALLEL_MIN_ELEMENTS: usize = 128;
+
+/// Weights of the tangents an assembly writes into the matrix values: `ck K + cd D` (K the
+/// stiffness, D the damping tangent; follower loads add to K).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TangentWeights {
+    pub ck: f64,
+    pub cd: f64,
+}
+
+/// Where external forces are evaluated.
+#[derive(Clone, Copy, Debug)]
+pub struct LoadPoint<'a> {
+    /// Time (s) of the load profiles.
+    pub t: f64,
+    /// All coordinates (follower loads depend on them).
+    pub x: &'a [f64],
+    /// Input values (N, N m) added to the loads that name them.
+    pub inputs: &'a [f64],
+    /// Factor on every load and gravity (the static load factor; 1 in dynamics).
+    pub load_factor: f64,
+}
 
 /// Per-thread buffers of the parallel element loop (kept between calls).
 struct ThreadBuffers {
@@ -35,9 +56,7 @@ struct ElementJob<'a> {
     scatter: &'a [u32],
     x: &'a [f64],
     v: &'a [f64],
-    ck: f64,
-    cd: f64,
-    want_h: bool,
+    tangent: Option<TangentWeights>,
 }
 
 impl ElementJob<'_> {
@@ -53,6 +72,8 @@ impl ElementJob<'_> {
     ) -> Result<f64, AssemblyError> {
         let nl = self.model.section.layers.len();
         let start = range.start;
+        let (ck, cd) = self.tangent.map_or((0.0, 0.0), |w| (w.ck, w.cd));
+        let want_h = self.tangent.is_some();
         let mut energy = 0.0;
         for e in range {
             let g = &self.elem_dofs[e];
@@ -65,23 +86,14 @@ impl ElementJob<'_> {
                 }
             }
             let slot = (e - start) * nl;
-            evaluate(
-                &self.model.elements[e],
-                &q,
-                &qd,
-                self.ck,
-                self.cd,
-                self.want_h,
-                ws,
-                &mut eas[slot..slot + nl],
-                out,
-            )
+            let req = EvalRequest { q: &q, qd: &qd, ck, cd, want_tangent: want_h };
+            evaluate(&self.model.elements[e], &req, ws, &mut eas[slot..slot + nl], out)
             .map_err(|error| AssemblyError::Element { element: e, error })?;
             energy += out.energy;
             for a in 0..24 {
                 f[g[a]] += out.f[a];
             }
-            if self.want_h {
+            if want_h {
                 let map = &self.scatter[e * 576..(e + 1) * 576];
                 for a in 0..24 {
                     let row = &out.h[a];
@@ -244,7 +256,7 @@ impl Assembly {
         }
         let max_pts = model.elements.iter().map(|e| e.points.len()).max().unwrap_or(0);
         let mut ws = Workspace::new(max_pts);
-        ws.want_energy = model.outputs.iter().any(|o| o.quantity == crate::scene::Quantity::StrainEnergy);
+        ws.want_energy = model.outputs.iter().any(|o| o.quantity == Quantity::StrainEnergy);
         let nnz = row_idx.len();
         Assembly {
             n,
@@ -266,21 +278,18 @@ impl Assembly {
     }
 
     /// Internal forces of elements and springs at (x, v) into `f` (all coordinates, zeroed
-    /// first). With `want_h`, sets `vals` to `ck K + cd D` of the same (K, D: stiffness and
-    /// damping tangents). Stores the EAS parameters in `eas` (element-major, per layer).
-    /// Returns the elastic strain energy (J).
-    #[allow(clippy::too_many_arguments)]
+    /// first). With `tangent`, sets `vals` to `ck K + cd D` of the same. Stores the EAS
+    /// parameters in `eas` (element-major, per layer). Returns the elastic strain energy (J).
     pub fn internal(
         &mut self,
         model: &Model,
-        x: &[f64],
-        v: &[f64],
-        ck: f64,
-        cd: f64,
-        want_h: bool,
+        (x, v): (&[f64], &[f64]),
+        tangent: Option<TangentWeights>,
         eas: &mut [[f64; 5]],
         f: &mut [f64],
     ) -> Result<f64, AssemblyError> {
+        let want_h = tangent.is_some();
+        let (ck, cd) = tangent.map_or((0.0, 0.0), |w| (w.ck, w.cd));
         f.fill(0.0);
         if want_h {
             self.vals.fill(0.0);
@@ -291,7 +300,7 @@ impl Assembly {
         let threads = self.threads.clamp(1, 64).min(nel.div_ceil(PARALLEL_MIN_ELEMENTS).max(1));
         let mut energy;
         if threads <= 1 {
-            let job = ElementJob { model, elem_dofs: &self.elem_dofs, scatter: &self.scatter, x, v, ck, cd, want_h };
+            let job = ElementJob { model, elem_dofs: &self.elem_dofs, scatter: &self.scatter, x, v, tangent };
             energy = job.run(0..nel, eas, &mut self.ws, &mut self.out, f, &mut self.vals)?;
         } else {
             // Contiguous element chunks, one per thread; each thread owns a force vector and
@@ -301,7 +310,7 @@ impl Assembly {
                 self.pool.push(ThreadBuffers::new(max_pts, self.ws.want_energy, f.len(), self.vals.len()));
             }
             let per = nel.div_ceil(threads);
-            let job = ElementJob { model, elem_dofs: &self.elem_dofs, scatter: &self.scatter, x, v, ck, cd, want_h };
+            let job = ElementJob { model, elem_dofs: &self.elem_dofs, scatter: &self.scatter, x, v, tangent };
             let (first_eas, mut rest_eas) = eas.split_at_mut(per.min(nel) * nl);
             let results: Vec<Result<f64, AssemblyError>> = std::thread::scope(|sc| {
                 let mut handles = Vec::new();
@@ -356,21 +365,18 @@ impl Assembly {
         Ok(energy)
     }
 
-    /// External forces at time `t` and state `x` into `f` (zeroed first): loads scaled by
-    /// `scale` (the static load factor; 1 in dynamics) and gravity. With `want_h`, subtracts
-    /// `ck dF/dx` of follower loads from `vals`.
-    #[allow(clippy::too_many_arguments)]
+    /// External forces at `at` into `f` (zeroed first): loads and gravity times the load
+    /// factor. With `tangent`, subtracts `ck dF/dx` of follower loads from `vals`.
     pub fn external(
         &mut self,
         model: &Model,
-        t: f64,
-        x: &[f64],
-        inputs: &[f64],
-        scale_factor: f64,
-        ck: f64,
-        want_h: bool,
+        at: &LoadPoint,
+        tangent: Option<TangentWeights>,
         f: &mut [f64],
     ) -> Result<(), AssemblyError> {
+        let LoadPoint { t, x, inputs, load_factor: scale_factor } = *at;
+        let want_h = tangent.is_some();
+        let ck = tangent.map_or(0.0, |w| w.ck);
         f.fill(0.0);
         let gvec = model.gravity;
         if gvec != [0.0; 3] {
@@ -443,7 +449,7 @@ impl Assembly {
                         continue;
                     }
                     for &e in elements {
-                        self.pressure_element(model, e, p, x, ck, want_h, f);
+                        self.pressure_element(model, e, p, x, tangent.map(|w| w.ck), f);
                     }
                     if want_h {
                         self.symmetric = false;
@@ -464,8 +470,9 @@ impl Assembly {
     }
 
     /// Follower pressure on the mid-surface of element `e`: f_k = p int S_k (r_xi x r_eta).
-    #[allow(clippy::too_many_arguments)]
-    fn pressure_element(&mut self, model: &Model, e: usize, p: f64, x: &[f64], ck: f64, want_h: bool, f: &mut [f64]) {
+    /// With `ck`, subtracts `ck dF/dx` from `vals`.
+    fn pressure_element(&mut self, model: &Model, e: usize, p: f64, x: &[f64], ck: Option<f64>, f: &mut [f64]) {
+        let (want_h, ck) = (ck.is_some(), ck.unwrap_or(0.0));
         use crate::element::shape::{derivatives, gauss, values};
         let nodes = model.mesh.elements[e];
         let r: Vec<V3> = nodes.iter().map(|&n| [x[6 * n], x[6 * n + 1], x[6 * n + 2]]).collect();

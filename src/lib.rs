@@ -1,31 +1,45 @@
 //! ancf-shell: a nonlinear ANCF shell finite-element solver (bilinear, gradient-deficient,
 //! shear-deformable, with ANS and EAS), layered orthotropic Saint-Venant-Kirchhoff material,
 //! HHT dynamics and static Newton, driven by JSON scenes; shipped as an FMI 2.0 CS unit.
+//!
+//! The public API is small: a [`Scene`] (the JSON input, [`scene`]) builds a [`Simulation`],
+//! which advances in time ([`Simulation::advance`]) or solves statically
+//! ([`Simulation::solve_static`]) and reports the scene's named outputs
+//! ([`Simulation::outputs`]); [`run()`] drives a whole scene and [`csv`] formats its rows. The
+//! FMI 2.0 functions are the library's C API (`include/ancf_shell.h`).
+//!
+//! ```no_run
+//! use ancf_shell::{Scene, Simulation};
+//! let scene = Scene::load("fmu/scenes/iso_plate.json", &[]).unwrap();
+//! let mut sim = Simulation::new(&scene).unwrap();
+//! sim.advance(0.01).unwrap();
+//! println!("{:?} = {:?}", sim.output_names(), sim.outputs());
+//! ```
 
 // The numeric kernels index several fixed-size arrays in lockstep (B rows, nodal vectors,
 // strain components); index loops say that more plainly than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
-pub mod assembly;
-pub mod element;
-pub mod integrate;
-pub mod linsolve;
-pub mod material;
-pub mod math;
-pub mod mesh;
-pub mod model;
-pub mod output;
-pub mod profile;
-pub mod scene;
-pub mod section;
-pub mod simulation;
+/// Declares the solver's internal modules: crate-private, or public (hidden from the docs) with
+/// the `internals` feature that the project's tools and tests enable.
+macro_rules! internal_modules {
+    ($($name:ident),* $(,)?) => {$(
+        #[cfg(feature = "internals")]
+        #[doc(hidden)]
+        pub mod $name;
+        #[cfg(not(feature = "internals"))]
+        mod $name;
+    )*};
+}
 
-pub use scene::Scene;
-pub use simulation::{Simulation, SolveError, State, Stats};
-pub mod bench;
-pub mod extremes;
-pub mod fmi;
-#[doc(hidden)]
-pub mod fuzzing;
-pub mod package;
+internal_modules!(analysis, assembly, element, fmi, linsolve, material, math, mesh, model, output, problem, section);
+
 pub mod run;
+pub mod scene;
+mod simulation;
+
+pub use model::ModelError;
+pub use output::csv;
+pub use run::{run, RunResult};
+pub use scene::{Scene, SceneError};
+pub use simulation::{Simulation, SolveError, State, StaticStep, Stats};

@@ -18,13 +18,18 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
-/// A failed factorization.
+/// A failed factorization or solve.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LinearError {
-    /// The matrix is singular (e.g. rigid-body freedom left in a static problem).
+    /// The matrix is singular or has non-finite entries (e.g. rigid-body freedom left in a
+    /// static problem).
     Singular,
     /// faer could not build the symbolic structure.
     Symbolic(String),
+    /// The solution has non-finite entries (a numerically singular factorization).
+    NonFiniteSolution,
+    /// `solve` was called without a successful factorization.
+    NotFactorized,
 }
 
 impl std::fmt::Display for LinearError {
@@ -32,9 +37,12 @@ impl std::fmt::Display for LinearError {
         match self {
             LinearError::Singular => write!(f, "the system matrix is singular or not finite"),
             LinearError::Symbolic(s) => write!(f, "symbolic factorization failed: {s}"),
+            LinearError::NonFiniteSolution => write!(f, "the linear solve gave non-finite values"),
+            LinearError::NotFactorized => write!(f, "no factorization to solve with"),
         }
     }
 }
+impl std::error::Error for LinearError {}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Factored {
@@ -72,13 +80,15 @@ impl Method {
         }
     }
 
-    /// `ANCF_LINEAR_SOLVER=auto|dense|supernodal|simplicial` (for benchmarks); Auto otherwise.
-    pub fn from_env() -> Method {
-        match std::env::var("ANCF_LINEAR_SOLVER").as_deref() {
-            Ok("dense") => Method::Dense,
-            Ok("supernodal") => Method::Supernodal,
-            Ok("simplicial") => Method::Simplicial,
-            _ => Method::Auto,
+    /// The method named `auto`, `dense`, `supernodal` or `simplicial`.
+    #[cfg(feature = "internals")]
+    pub fn from_name(name: &str) -> Option<Method> {
+        match name {
+            "auto" => Some(Method::Auto),
+            "dense" => Some(Method::Dense),
+            "supernodal" => Some(Method::Supernodal),
+            "simplicial" => Some(Method::Simplicial),
+            _ => None,
         }
     }
 }
@@ -115,11 +125,7 @@ pub struct LinearSolver {
 
 impl LinearSolver {
     /// A solver for `n` x `n` matrices on the CSC pattern (`col_ptr`, `row_idx`; both
-    /// triangles), with the method of [`Method::from_env`].
-    pub fn new(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Self {
-        Self::with_method(n, col_ptr, row_idx, Method::from_env())
-    }
-
+    /// triangles) by `method`.
     pub fn with_method(n: usize, col_ptr: &[usize], row_idx: &[usize], method: Method) -> Self {
         let method = method.resolve(n);
         LinearSolver {
@@ -306,16 +312,16 @@ impl LinearSolver {
         Ok(())
     }
 
-    /// Solves `A x = rhs` in place with the last factorization. Returns false if the solution
-    /// is not finite (singular matrix).
-    pub fn solve(&mut self, rhs: &mut [f64]) -> bool {
+    /// Solves `A x = rhs` in place with the last factorization; refuses a solution that is
+    /// not finite (a numerically singular matrix).
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
         if self.n == 0 {
-            return true;
+            return Ok(());
         }
         let par = Par::Seq;
         let mat = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
         match self.state {
-            Factored::None => return false,
+            Factored::None => return Err(LinearError::NotFactorized),
             Factored::Llt => {
                 let llt = LltRef::new(self.chol.as_ref().unwrap(), &self.l_vals);
                 llt.solve_in_place_with_conj(Conj::No, mat, par, MemStack::new(&mut self.mem));
@@ -348,7 +354,11 @@ impl LinearSolver {
                 );
             }
         }
-        rhs.iter().all(|v| v.is_finite())
+        if rhs.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(LinearError::NonFiniteSolution)
+        }
     }
 }
 
@@ -396,7 +406,7 @@ mod tests {
                     let mut s = LinearSolver::with_method(n, &cp, &ri, m);
                     s.factorize(&v, symmetric).unwrap_or_else(|e| panic!("{m:?} n {n} shift {shift} skew {skew}: {e}"));
                     let mut x = b.clone();
-                    assert!(s.solve(&mut x));
+                    s.solve(&mut x).unwrap();
                     let res = residual(n, &cp, &ri, &v, &x, &b);
                     assert!(res < 1e-10, "{m:?} n {n} shift {shift} skew {skew}: residual {res:e}");
                     assert_eq!(s.stats.lu > 0, want_lu, "{m:?} n {n}: {:?}", s.stats);
@@ -409,7 +419,7 @@ mod tests {
             // refused by the factorization (dense) or by the solve (sparse LU gives non-finite values)
             let mut s = LinearSolver::with_method(20, &cp, &ri, m);
             let mut x = vec![1.0; 20];
-            assert!(s.factorize(&v, true).is_err() || !s.solve(&mut x), "{m:?}");
+            assert!(s.factorize(&v, true).is_err() || s.solve(&mut x).is_err(), "{m:?}");
         }
     }
 }

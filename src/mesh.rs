@@ -79,16 +79,6 @@ impl Mesh {
         }
         (0..3).map(|d| hi[d] - lo[d]).fold(0.0, f64::max)
     }
-
-    /// Applies a rigid rotation (row-major) about the origin and a translation to the mesh.
-    pub fn transform(&mut self, rot: &M3, shift: &V3) {
-        for p in &mut self.positions {
-            *p = add(&matvec(rot, p), shift);
-        }
-        for d in &mut self.gradients {
-            *d = matvec(rot, d);
-        }
-    }
 }
 
 fn grid_quads(nx: usize, ny: usize) -> Vec<[usize; 4]> {

@@ -2,7 +2,7 @@
 //! reactions of constraints, energies) and CSV writing.
 
 use crate::math::*;
-use crate::scene::Quantity;
+use crate::model::Quantity;
 use crate::simulation::Simulation;
 
 impl Simulation {

@@ -68,26 +68,26 @@ fn stepping_allocates_nothing() {
 
 #[test]
 fn factorization_and_solve_allocate_nothing() {
-    use ancf_shell::assembly::Assembly;
+    use ancf_shell::assembly::{Assembly, TangentWeights};
     use ancf_shell::linsolve::LinearSolver;
     use ancf_shell::model::Model;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes/iso_plate.json");
     let model = Model::new(&Scene::load(&path, &[]).unwrap()).unwrap();
     let mut asm = Assembly::new(&model);
-    let mut lin = LinearSolver::new(asm.n, &asm.col_ptr, &asm.row_idx);
+    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, ancf_shell::linsolve::Method::Auto);
     let x = model.reference_state();
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];
     let mut eas = vec![[0.0; 5]; model.elements.len()];
-    asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).unwrap();
+    asm.internal(&model, (&x, &v), Some(TangentWeights { ck: 1.0, cd: 0.0 }), &mut eas, &mut f).unwrap();
     lin.factorize(&asm.vals, true).unwrap();
     let mut rhs = vec![1.0; asm.n];
     let a0 = allocs();
-    asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).unwrap();
+    asm.internal(&model, (&x, &v), Some(TangentWeights { ck: 1.0, cd: 0.0 }), &mut eas, &mut f).unwrap();
     let a1 = allocs();
     lin.factorize(&asm.vals, true).unwrap();
     let a2 = allocs();
-    lin.solve(&mut rhs);
+    lin.solve(&mut rhs).unwrap();
     let a3 = allocs();
     eprintln!("allocations: assembly {}, factorization {}, solve {}", a1 - a0, a2 - a1, a3 - a2);
     assert_eq!((a1 - a0, a3 - a2), (0, 0));

@@ -6,7 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod common;
-use ancf_shell::assembly::Assembly;
+use ancf_shell::assembly::{Assembly, LoadPoint, TangentWeights};
 use ancf_shell::math::{matvec, rotation_axis_angle};
 use ancf_shell::model::Model;
 use ancf_shell::{Scene, Simulation};
@@ -44,8 +44,14 @@ fn residual(model: &Model, asm: &mut Assembly, x: &[f64], v: &[f64], ck: f64, cd
     let mut fi = vec![0.0; n];
     let mut fe = vec![0.0; n];
     let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
-    asm.internal(model, x, v, ck, cd, want, &mut eas, &mut fi).unwrap();
-    asm.external(model, 0.0, x, &[], 1.0, ck, want, &mut fe).unwrap();
+    asm.internal(model, (x, v), want.then_some(TangentWeights { ck, cd }), &mut eas, &mut fi).unwrap();
+    asm.external(
+        model,
+        &LoadPoint { t: 0.0, x, inputs: &[], load_factor: 1.0 },
+        want.then_some(TangentWeights { ck, cd }),
+        &mut fe,
+    )
+    .unwrap();
     model.free.iter().map(|&g| fi[g] - fe[g]).collect()
 }
 
@@ -235,19 +241,19 @@ fn load_totals_and_mass() {
     let mut asm = Assembly::new(&model);
     let x = model.reference_state();
     let mut fe = vec![0.0; x.len()];
-    asm.external(&model, 0.0, &x, &[], 1.0, 0.0, false, &mut fe).unwrap();
+    asm.external(&model, &LoadPoint { t: 0.0, x: &x, inputs: &[], load_factor: 1.0 }, None, &mut fe).unwrap();
     // gravity only: total = m g
     let mut m2 = model.clone();
     m2.loads.clear();
     let mut asm2 = Assembly::new(&m2);
-    asm2.external(&m2, 0.0, &x, &[], 1.0, 0.0, false, &mut fe).unwrap();
+    asm2.external(&m2, &LoadPoint { t: 0.0, x: &x, inputs: &[], load_factor: 1.0 }, None, &mut fe).unwrap();
     let fz: f64 = (0..m2.mesh.num_nodes()).map(|n| fe[6 * n + 2]).sum();
     assert!((fz - m2.total_mass * -9.81).abs() < 1e-10 * m2.total_mass * 9.81, "{fz}");
     // edge load: q * L along the edge at phi = 40 deg (length 0.6)
     let mut m3 = model.clone();
     m3.gravity = [0.0; 3];
     m3.loads.retain(|l| matches!(l, ancf_shell::model::Load::Nodal { .. }));
-    asm.external(&m3, 0.0, &x, &[], 1.0, 0.0, false, &mut fe).unwrap();
+    asm.external(&m3, &LoadPoint { t: 0.0, x: &x, inputs: &[], load_factor: 1.0 }, None, &mut fe).unwrap();
     let fz: f64 = (0..m3.mesh.num_nodes()).map(|n| fe[6 * n + 2]).sum();
     assert!((fz - -20.0 * 0.6).abs() < 1e-12, "edge {fz}");
     // the report plate: 5 kg
@@ -269,7 +275,7 @@ fn pressure_on_flat_plate_totals_p_times_area() {
     let mut asm = Assembly::new(&model);
     let x = model.reference_state();
     let mut fe = vec![0.0; x.len()];
-    asm.external(&model, 0.0, &x, &[], 1.0, 0.0, false, &mut fe).unwrap();
+    asm.external(&model, &LoadPoint { t: 0.0, x: &x, inputs: &[], load_factor: 1.0 }, None, &mut fe).unwrap();
     let fz: f64 = (0..model.mesh.num_nodes()).map(|n| fe[6 * n + 2]).sum();
     assert!((fz - 7.0).abs() < 1e-12, "{fz}");
 }
@@ -331,7 +337,7 @@ fn prescribed_motion_reaction_matches_inertia() {
 
 #[test]
 fn threaded_element_loop_matches_serial() {
-    let base = ancf_shell::bench::square_plate(20, 1);
+    let base = scene("iso_plate_static.json", &["mesh.plate.nx=20", "mesh.plate.ny=20", "threads=1"]);
     let mut par = base.clone();
     par.threads = 2;
     let mut results = Vec::new();
@@ -345,7 +351,7 @@ fn threaded_element_loop_matches_serial() {
         let v = vec![0.1; x.len()];
         let mut f = vec![0.0; x.len()];
         let mut eas = vec![[0.0; 5]; model.elements.len()];
-        asm.internal(&model, &x, &v, 1.0, 0.5, true, &mut eas, &mut f).unwrap();
+        asm.internal(&model, (&x, &v), Some(TangentWeights { ck: 1.0, cd: 0.5 }), &mut eas, &mut f).unwrap();
         results.push((f, asm.vals.clone(), eas));
     }
     let (a, b) = (&results[0], &results[1]);

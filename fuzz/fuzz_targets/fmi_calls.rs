@@ -2,4 +2,4 @@
 
 use libfuzzer_sys::fuzz_target;
 
-fuzz_target!(|data: &[u8]| ancf_shell::fuzzing::fmi_calls(data));
+fuzz_target!(|data: &[u8]| ancf_shell_tools::fuzzing::fmi_calls(data));

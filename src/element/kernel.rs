@@ -168,81 +168,93 @@ fn add_outer<const F: bool, const M: usize>(k: &mut [[f64; 8]; 8], a: &[[f64; 8]
     }
 }
 
-/// Evaluates the element at nodal vectors `q` and velocities `qd`.
+/// What one element evaluation is asked for.
+#[derive(Clone, Copy, Debug)]
+pub struct EvalRequest<'a> {
+    /// Nodal vectors: positions (m) and gradients (1), node-major.
+    pub q: &'a [V3; 8],
+    /// Their rates (m/s, 1/s).
+    pub qd: &'a [V3; 8],
+    /// Weight of the stiffness tangent in `out.h`.
+    pub ck: f64,
+    /// Weight of the damping tangent in `out.h`.
+    pub cd: f64,
+    /// Whether `out.h = ck K + cd D` is computed (else only forces).
+    pub want_tangent: bool,
+}
+
+/// Evaluates the element as `req` asks (forces always, the weighted tangent on request).
 ///
-/// `ck`, `cd` weigh the stiffness and damping parts of `out.h` (only filled when `want_h`).
 /// `alpha` receives the converged EAS parameters of each layer. Dispatches at run time to a
 /// copy compiled for AVX-512 or AVX2 + FMA when the CPU has them (same arithmetic up to the
 /// rounding of fused multiply-adds, wider vectors).
-#[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     er: &ElementRef,
-    q: &[V3; 8],
-    qd: &[V3; 8],
-    ck: f64,
-    cd: f64,
-    want_h: bool,
+    req: &EvalRequest,
     ws: &mut Workspace,
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
     #[cfg(target_arch = "x86_64")]
     {
-        match simd_level() {
+        match simd_level().min(SIMD_CAP.load(std::sync::atomic::Ordering::Relaxed)) {
             // SAFETY: the CPU supports the features the functions were compiled for.
-            2 => return unsafe { evaluate_avx512(er, q, qd, ck, cd, want_h, ws, alpha, out) },
-            1 => return unsafe { evaluate_avx2(er, q, qd, ck, cd, want_h, ws, alpha, out) },
+            2 => return unsafe { evaluate_avx512(er, req, ws, alpha, out) },
+            1 => return unsafe { evaluate_avx2(er, req, ws, alpha, out) },
             _ => {}
         }
     }
-    evaluate_impl::<false, 4>(er, q, qd, ck, cd, want_h, ws, alpha, out)
+    evaluate_impl::<false, 4>(er, req, ws, alpha, out)
 }
 
-/// 2: AVX-512F (+ AVX2, FMA), 1: AVX2 + FMA, 0: neither (portable copy). `ANCF_KERNEL_SIMD`
-/// caps it (e.g. `1` to time or profile the AVX2 copy on an AVX-512 machine).
+/// The widest kernel copy the CPU supports: 2: AVX-512F (+ AVX2, FMA), 1: AVX2 + FMA, 0:
+/// neither (portable copy).
 #[cfg(target_arch = "x86_64")]
 fn simd_level() -> u8 {
     static LEVEL: std::sync::OnceLock<u8> = std::sync::OnceLock::new();
     *LEVEL.get_or_init(|| {
         let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
-        let level = if avx2 && is_x86_feature_detected!("avx512f") { 2 } else { u8::from(avx2) };
-        let cap = std::env::var("ANCF_KERNEL_SIMD").ok().and_then(|v| v.parse::<u8>().ok()).unwrap_or(2);
-        level.min(cap)
+        if avx2 && is_x86_feature_detected!("avx512f") {
+            2
+        } else {
+            u8::from(avx2)
+        }
     })
+}
+
+/// A cap on the kernel copy used (see [`simd_level`]); 2 (no cap) unless a benchmark lowers it
+/// with [`cap_simd`]. Process-wide, and never set by the library itself.
+static SIMD_CAP: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(2);
+
+/// Caps the kernel copy: 0 portable, 1 AVX2 + FMA, 2 the widest the CPU has. For benchmarks
+/// and profiles of one copy on a machine that has a wider one.
+#[cfg(feature = "internals")]
+pub fn cap_simd(level: u8) {
+    SIMD_CAP.store(level.min(2), std::sync::atomic::Ordering::Relaxed);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
 unsafe fn evaluate_avx2(
     er: &ElementRef,
-    q: &[V3; 8],
-    qd: &[V3; 8],
-    ck: f64,
-    cd: f64,
-    want_h: bool,
+    req: &EvalRequest,
     ws: &mut Workspace,
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    evaluate_impl::<true, 4>(er, q, qd, ck, cd, want_h, ws, alpha, out)
+    evaluate_impl::<true, 4>(er, req, ws, alpha, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-#[allow(clippy::too_many_arguments)]
 unsafe fn evaluate_avx512(
     er: &ElementRef,
-    q: &[V3; 8],
-    qd: &[V3; 8],
-    ck: f64,
-    cd: f64,
-    want_h: bool,
+    req: &EvalRequest,
     ws: &mut Workspace,
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    evaluate_impl::<true, 8>(er, q, qd, ck, cd, want_h, ws, alpha, out)
+    evaluate_impl::<true, 8>(er, req, ws, alpha, out)
 }
 
 /// `a * b + c`, fused (one rounding) in the FMA copy `F = true`, two operations in the portable
@@ -358,18 +370,14 @@ fn kinv_times<const F: bool>(kinv: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -
 }
 
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn evaluate_impl<const F: bool, const W: usize>(
     er: &ElementRef,
-    q: &[V3; 8],
-    qd: &[V3; 8],
-    ck: f64,
-    cd: f64,
-    want_h: bool,
+    req: &EvalRequest,
     ws: &mut Workspace,
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
+    let EvalRequest { q, qd, ck, cd, want_tangent: want_h } = *req;
     let ad = er.damping;
     let damped = ad != 0.0;
     let ans = er.remedies.ans;

@@ -5,8 +5,12 @@ pub mod kernel;
 pub mod reference;
 pub mod shape;
 
-pub use kernel::{evaluate, ElementOutput, KernelError, Workspace};
-pub use reference::{ElementRef, GeometryError, Quadrature, Remedies};
+#[cfg(feature = "internals")]
+pub use kernel::cap_simd;
+pub use kernel::{evaluate, ElementOutput, EvalRequest, KernelError, Workspace};
+pub use reference::{ElementRef, Quadrature, Remedies};
+#[cfg(test)]
+use reference::GeometryError;
 
 #[cfg(test)]
 mod tests;

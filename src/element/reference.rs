@@ -37,9 +37,6 @@ impl Default for Remedies {
 /// Data of one quadrature point.
 #[derive(Clone, Debug)]
 pub struct PointRef {
-    /// Parametric coordinates (xi, eta).
-    pub xi: f64,
-    pub eta: f64,
     /// Coefficient vectors s_xi, s_eta, s_zeta (see `shape::coefficient_vectors`).
     pub s: [[f64; 8]; 3],
     /// Gauss weight times det J0 (m^3).
@@ -87,8 +84,7 @@ pub struct ElementRef {
     pub mass8: [[f64; 8]; 8],
     /// Generalized weight: gravity force = weight8[j] * g on nodal vector j (kg).
     pub weight8: [f64; 8],
-    /// Reference volume (m^3) and mass (kg).
-    pub volume: f64,
+    /// Reference mass (kg).
     pub mass: f64,
 }
 
@@ -372,8 +368,6 @@ impl ElementRef {
                             }
                         }
                         points.push(PointRef {
-                            xi: *xi,
-                            eta: *eta,
                             s,
                             w: gw[ix] * gw[ie] * tw[iz] * zhalf * det,
                             c_par,
@@ -416,7 +410,6 @@ impl ElementRef {
         let (mp, mw) = gauss(3);
         let mut mass8 = [[0.0; 8]; 8];
         let mut weight8 = [0.0; 8];
-        let mut volume = 0.0;
         let mut mass = 0.0;
         for (li, layer) in section.layers.iter().enumerate() {
             let (z0, z1) = zr[li];
@@ -429,7 +422,6 @@ impl ElementRef {
                         let dv = mw[ix] * mw[ie] * mw[iz] * zhalf * det3_cols(&j);
                         let n = position_vector(*xi, *eta, zeta, c);
                         let rho = layer.material.rho;
-                        volume += dv;
                         mass += rho * dv;
                         for a in 0..8 {
                             weight8[a] += rho * dv * n[a];
@@ -455,7 +447,6 @@ impl ElementRef {
             frames0,
             mass8,
             weight8,
-            volume,
             mass,
         })
     }

@@ -56,7 +56,7 @@ fn eval(er: &ElementRef, q: &[V3; 8], qd: &[V3; 8], ck: f64, cd: f64) -> Element
     let mut ws = Workspace::new(er.points.len());
     let mut alpha = vec![[0.0; 5]; er.layers];
     let mut out = ElementOutput::default();
-    evaluate(er, q, qd, ck, cd, true, &mut ws, &mut alpha, &mut out).unwrap();
+    evaluate(er, &EvalRequest { q, qd, ck, cd, want_tangent: true }, &mut ws, &mut alpha, &mut out).unwrap();
     out
 }
 

@@ -809,8 +809,10 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
 
 // ------------------------------------------------------------------------- test support
 
-/// Not part of FMI: panics inside the boundary of `c`, so tests can prove that a panic
-/// becomes `fmi2Error`, a log message, and a poisoned instance, and never kills the host.
+/// Not part of FMI, and only in a build with the `test-panic` feature (never a packaged FMU):
+/// panics inside the boundary of `c`, so tests can prove that a panic becomes `fmi2Error`, a log
+/// message, and a poisoned instance, and never kills the host.
+#[cfg(feature = "test-panic")]
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ancf_shell_fmi_test_panic(c: fmi2Component) -> fmi2Status {
     with(c, "ancf_shell_fmi_test_panic", |_| panic!("deliberate test panic"))

@@ -6,7 +6,8 @@
 //! base types.
 
 use crate::model::{InputKind, Model};
-use crate::scene::{AnalysisSpec, MaterialSpec, Quantity, Scene};
+use crate::model::Quantity;
+use crate::scene::{AnalysisSpec, MaterialSpec, Scene};
 
 /// Causality of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -157,7 +157,7 @@ impl Scene {
         }
         for (name, m) in &self.materials {
             let base = format!("materials.{name}");
-            let mat = match m {
+            match m {
                 MaterialSpec::Isotropic { e, nu, rho } => {
                     positive(&format!("{base}.isotropic.E"), *e)?;
                     positive(&format!("{base}.isotropic.rho"), *rho)?;
@@ -167,7 +167,6 @@ impl Scene {
                             format!("value {nu} is not allowed: an isotropic Poisson ratio must be in (-1, 0.5)"),
                         ));
                     }
-                    crate::material::Material::isotropic(*e, *nu, *rho)
                 }
                 MaterialSpec::Orthotropic { e, nu, g, rho } => {
                     for (i, v) in e.iter().enumerate() {
@@ -178,10 +177,9 @@ impl Scene {
                     }
                     finite(&format!("{base}.orthotropic.nu"), nu)?;
                     positive(&format!("{base}.orthotropic.rho"), *rho)?;
-                    crate::material::Material { e: *e, nu: *nu, g: *g, rho: *rho }
                 }
-            };
-            mat.validate().map_err(|err| SceneError::new(&base, format!("{err}")))?;
+            }
+            // the stiffness's positive definiteness is checked when the model is built
         }
         if self.layers.is_empty() {
             return Err(SceneError::new("layers", "at least one layer is required"));

@@ -38,10 +38,17 @@ else
   cargo build --lib --bin ancf-shell
   out="$target/debug"
 fi
-export ANCF_SHELL_BIN="$out/ancf-shell"
-export ANCF_SHELL_LIB="$out/libancf_shell.so"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
+export ANCF_SHELL_BIN="$out/ancf-shell"
+# a copy: the test-panic build below may write the same file in the dev profile
+cp "$out/libancf_shell.so" "$tmp/libancf_shell.so"
+export ANCF_SHELL_LIB="$tmp/libancf_shell.so"
+# A build of the library with the test-panic feature (an extra export that panics inside the FMI
+# boundary), for the C harness's test of that boundary only; never packaged.
+cargo build -p ancf-shell --lib --features test-panic
+cp "$target/debug/libancf_shell.so" "$tmp/libancf_shell_test_panic.so"
+export ANCF_SHELL_TEST_PANIC_LIB="$tmp/libancf_shell_test_panic.so"
 for s in fmu/scenes/*.json tests/fmu/scenes/*.json; do
   "$ANCF_SHELL_BIN" package "$s" --out "$tmp/$(basename "$s" .json).fmu" --lib "$ANCF_SHELL_LIB" >/dev/null
 done

@@ -65,7 +65,10 @@ def harness(fmu, tmp_path_factory):
     with zipfile.ZipFile(fmu("iso_plate")) as z:
         z.extractall(unpacked)
     os.chmod(unpacked / "binaries" / "linux64" / "iso_plate.so", 0o755)
-    return [str(exe), str(unpacked), "iso_plate", str(GOLDEN / "UT_ANCFShellIso.txt")]
+    args = [str(exe), str(unpacked), "iso_plate", str(GOLDEN / "UT_ANCFShellIso.txt")]
+    # the panic-boundary test needs the test-panic build of the library (tests/fmu/run.sh)
+    test_lib = os.environ.get("ANCF_SHELL_TEST_PANIC_LIB")
+    return args + [test_lib] if test_lib else args
 
 
 @pytest.fixture(scope="module")

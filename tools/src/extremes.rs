@@ -8,8 +8,8 @@
 //! along +x with D along +z, loaded at its tip edge. With nu = 0 (or a narrow strip) its
 //! references are beam theory: Timoshenko for small deflections, the elastica for large ones.
 
-use crate::scene::Scene;
-use crate::simulation::Simulation;
+use ancf_shell::scene::Scene;
+use ancf_shell::Simulation;
 use serde_json::{json, Value};
 use std::time::Instant;
 
@@ -227,7 +227,7 @@ pub fn run_scene(value: Value) -> Run {
             return out;
         }
     };
-    let r = crate::run::run(&mut sim, |_| {});
+    let r = ancf_shell::run::run(&mut sim, |_| {});
     match r {
         Ok(r) => out.rows = r.rows,
         Err(e) => out.error = Some(e.to_string()),
@@ -378,7 +378,7 @@ pub fn end_force(s: &Strip, p: f64, angle_deg: f64) -> (f64, f64, f64, Run) {
 
 /// The bundled Iso plate scene (dynamic, Chrono-compatible) with changes.
 fn iso_plate(changes: &[(&str, Value)]) -> Value {
-    let text = include_str!("../fmu/scenes/iso_plate.json");
+    let text = include_str!("../../fmu/scenes/iso_plate.json");
     let mut v: Value = serde_json::from_str(text).expect("bundled scene");
     for (pointer, x) in changes {
         if let Some(slot) = v.pointer_mut(pointer) {
@@ -543,7 +543,7 @@ pub fn sweep(quick: bool) {
     let sizes: &[usize] = if quick { &[1, 2, 4, 8, 16, 32, 64] } else { &[1, 2, 4, 8, 16, 32, 64, 128] };
     let mut results = Vec::new();
     for &n in sizes {
-        let text = include_str!("../fmu/scenes/iso_plate_static.json");
+        let text = include_str!("../../fmu/scenes/iso_plate_static.json");
         let mut v: Value = serde_json::from_str(text).expect("bundled scene");
         v["mesh"]["plate"]["nx"] = json!(n);
         v["mesh"]["plate"]["ny"] = json!(n);
@@ -567,7 +567,7 @@ pub fn sweep(quick: bool) {
 
     println!("### 9. Damping (the Iso plate, dynamic, 5 s; the end state against the static deflection)\n");
     let st = {
-        let text = include_str!("../fmu/scenes/iso_plate_static.json");
+        let text = include_str!("../../fmu/scenes/iso_plate_static.json");
         run_scene(serde_json::from_str(text).expect("bundled scene")).last()[2]
     };
     let mut t = Table::new(&[

@@ -2,7 +2,7 @@
 //! docs/extremes.md). Each cell must give a finite result that meets its reference, or stop
 //! with a clear error.
 
-use ancf_shell::extremes::{end_force, linear_tip, roll_up, run_scene, Strip};
+use ancf_shell_tools::extremes::{end_force, linear_tip, roll_up, run_scene, Strip};
 use serde_json::json;
 
 #[test]
@@ -101,7 +101,7 @@ fn distorted_elements_stay_accurate() {
 
 #[test]
 fn one_element_mesh_and_extreme_steps() {
-    let iso = || serde_json::from_str::<serde_json::Value>(include_str!("../fmu/scenes/iso_plate.json")).unwrap();
+    let iso = || serde_json::from_str::<serde_json::Value>(include_str!("../../fmu/scenes/iso_plate.json")).unwrap();
     // one element
     let mut v = iso();
     v["mesh"]["plate"]["nx"] = json!(1);
@@ -130,13 +130,13 @@ fn one_element_mesh_and_extreme_steps() {
 
 #[test]
 fn large_damping_and_soft_material_stay_finite() {
-    let mut v: serde_json::Value = serde_json::from_str(include_str!("../fmu/scenes/iso_plate.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(include_str!("../../fmu/scenes/iso_plate.json")).unwrap();
     v["structural_damping"] = json!(10.0);
     v["analysis"]["dynamic"]["t_end"] = json!(0.2);
     let r = run_scene(v);
     assert!(r.error.is_none() && r.finite(), "{:?}", r.error);
     // E = 1e3 Pa under gravity: a plate that cannot carry itself folds down; finite or a clear stop
-    let mut v: serde_json::Value = serde_json::from_str(include_str!("../fmu/scenes/iso_plate.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(include_str!("../../fmu/scenes/iso_plate.json")).unwrap();
     v["materials"]["steel_like"]["isotropic"]["E"] = json!(1e3);
     v["loads"] = json!([]);
     v["gravity"] = json!([0.0, 0.0, -9.81]);

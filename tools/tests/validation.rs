@@ -9,7 +9,7 @@ use serde_json::{json, Value};
 use std::path::Path;
 
 fn base(file: &str) -> Value {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(file)).unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(file)).unwrap();
     serde_json::from_str(&text).unwrap()
 }
 
@@ -192,7 +192,7 @@ fn the_cli_reports_the_same_errors() {
     // the same through --set
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_ancf-shell"))
         .args(["run", "fmu/scenes/iso_plate.json", "--quiet", "--set", "layers.0.thickness=nan"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
         .output()
         .unwrap();
     assert!(!out.status.success());

@@ -1,6 +1,8 @@
 //! Command line: `ancf-shell run SCENE [--out FILE.csv] [--set path=value ...] [--quiet]`.
 
-use ancf_shell::{output::csv, run::run, Scene, Simulation};
+use ancf_shell::linsolve::Method;
+use ancf_shell::model::Model;
+use ancf_shell::{csv, run, Scene, Simulation};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -15,14 +17,29 @@ const USAGE: &str = "usage:
   ancf-shell extremes [--quick]
       Runs the extremes matrix and prints the tables of docs/extremes.md.";
 
+/// Measurement overrides of the tools (never read by the library): `ANCF_KERNEL_SIMD=0|1|2`
+/// caps the element kernel's SIMD copy (portable, AVX2, AVX-512).
+fn apply_kernel_override() {
+    if let Some(level) = std::env::var("ANCF_KERNEL_SIMD").ok().and_then(|v| v.parse::<u8>().ok()) {
+        ancf_shell::element::cap_simd(level);
+    }
+}
+
+/// `ANCF_LINEAR_SOLVER=auto|dense|supernodal|simplicial` selects the linear solver of `run`
+/// (for measurements; the library's own choice is `auto`).
+fn linear_method_override() -> Option<Method> {
+    std::env::var("ANCF_LINEAR_SOLVER").ok().and_then(|v| Method::from_name(&v))
+}
+
 fn main() -> ExitCode {
+    apply_kernel_override();
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("run") => cmd_run(&args[1..]),
-        Some("package") => ancf_shell::package::cli(&args[1..]),
+        Some("package") => ancf_shell_tools::package::cli(&args[1..]),
         Some("bench") => cmd_bench(&args[1..]),
         Some("extremes") => {
-            ancf_shell::extremes::sweep(args.iter().any(|a| a == "--quick"));
+            ancf_shell_tools::extremes::sweep(args.iter().any(|a| a == "--quick"));
             ExitCode::SUCCESS
         }
         Some("-h") | Some("--help") | Some("help") => {
@@ -75,7 +92,11 @@ fn cmd_run(args: &[String]) -> ExitCode {
         Ok(s) => s,
         Err(e) => return fail(&format!("{e}")),
     };
-    let mut sim = match Simulation::new(&scene) {
+    let built = match linear_method_override() {
+        Some(m) => Model::new(&scene).map(|model| Simulation::with_linear_method(model, m)),
+        None => Simulation::new(&scene),
+    };
+    let mut sim = match built {
         Ok(s) => s,
         Err(e) => return fail(&format!("{e}")),
     };
@@ -99,13 +120,9 @@ fn cmd_run(args: &[String]) -> ExitCode {
         }
     }
     let st = &sim.stats;
+    let (nodes, elements, unknowns) = sim.size();
     println!("scene        {}", scene_path.display());
-    println!(
-        "model        {} nodes, {} elements, {} unknowns",
-        sim.model.mesh.num_nodes(),
-        sim.model.elements.len(),
-        sim.model.free.len()
-    );
+    println!("model        {nodes} nodes, {elements} elements, {unknowns} unknowns");
     println!("steps        {} ({} cut-backs)", st.steps, st.cutbacks);
     println!(
         "newton       {} iterations ({:.2} per step), {} factorizations",
@@ -136,7 +153,7 @@ fn fail(msg: &str) -> ExitCode {
 }
 
 fn cmd_bench(args: &[String]) -> ExitCode {
-    use ancf_shell::bench::*;
+    use ancf_shell_tools::bench::*;
     let what = args.first().map(String::as_str).unwrap_or("kernels");
     println!("cpu: {}", cpu_name());
     match what {
@@ -220,7 +237,7 @@ fn cmd_bench(args: &[String]) -> ExitCode {
             println!("{mode}: {steps} steps, {t:.4} s CPU");
         }
         "fmu" => {
-            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu/scenes");
             println!("| scene | steps | bare Simulation::advance (s CPU) | through the FMU adapter, do_step (s CPU) | overhead per step (us) | overhead |");
             println!("|---|---|---|---|---|---|");
             for (name, dt) in [("iso_plate", 1e-3), ("ort_cylinder", 2e-3)] {
@@ -236,7 +253,7 @@ fn cmd_bench(args: &[String]) -> ExitCode {
             // the report cases at the same accuracy: error of the tip z history against a
             // time-converged reference of the same mesh (default HHT, dt/4, reltol 1e-8), rows
             // every 40 ms; Chrono-compatible settings against our default HHT at longer steps
-            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu/scenes");
             println!("| scene | settings | dt (s) | steps (cut-backs) | Newton it/step | thread CPU (s, median of 3) | max tip z error vs time-converged (% of peak) |");
             println!("|---|---|---|---|---|---|---|");
             for (name, dt0, dts) in
@@ -298,7 +315,7 @@ fn cmd_bench(args: &[String]) -> ExitCode {
             }
         }
         "cases" => {
-            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes");
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu/scenes");
             println!("| scene | settings | simulated (s) | wall (s, median of 3) | thread CPU (s, median of 3) | real-time factor (CPU) | ms per step (CPU) | Newton it/step | tip z end |");
             println!("|---|---|---|---|---|---|---|---|---|");
             for name in ["iso_plate", "ort_cylinder"] {

@@ -1,15 +1,15 @@
 //! Replays the committed fuzzing corpora (`fuzz/corpus/<target>/`) through the library bodies
-//! of the cargo-fuzz targets (`ancf_shell::fuzzing`), on stable Rust: every file must pass
+//! of the cargo-fuzz targets (`ancf_shell_tools::fuzzing`), on stable Rust: every file must pass
 //! without a panic. See docs/fuzzing.md.
 //!
 //! `cargo test --test fuzz_corpus -- --ignored write_seeds` (re)writes the generated seeds
 //! (`seed_*` files: FMI call programs and serialized states of the fuzzing scenes).
 
-use ancf_shell::fuzzing;
+use ancf_shell_tools::fuzzing;
 use std::path::{Path, PathBuf};
 
 fn corpus(target: &str) -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus").join(target);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus").join(target);
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()))
         .map(|e| e.unwrap().path())
@@ -54,7 +54,7 @@ fn fmi_calls_corpus() {
 /// The inputs of fixed findings (`fuzz/regressions/<target>-<what>`) pass.
 #[test]
 fn regressions() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/regressions");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/regressions");
     let mut n = 0;
     for e in std::fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();
@@ -88,7 +88,7 @@ fn generated_seeds_pass() {
 #[test]
 #[ignore = "writes the generated seed files into fuzz/corpus/"]
 fn write_seeds() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus");
     for (target, seeds) in [("fmi_calls", fuzzing::fmi_call_seeds()), ("state", fuzzing::state_seeds())] {
         let dir = root.join(target);
         std::fs::create_dir_all(&dir).unwrap();

@@ -2,10 +2,10 @@
 //! the CPU named. Results are written to BENCHMARKS.md by hand from this output, with the
 //! command that regenerates them.
 
-use crate::element::{evaluate, ElementOutput, ElementRef, Quadrature, Remedies, Workspace};
-use crate::material::Material;
-use crate::math::*;
-use crate::section::{Layer, Section};
+use ancf_shell::element::{evaluate, ElementOutput, ElementRef, EvalRequest, Quadrature, Remedies, Workspace};
+use ancf_shell::material::Material;
+use ancf_shell::math::*;
+use ancf_shell::section::{Layer, Section};
 use std::time::Instant;
 
 /// CPU model name from /proc/cpuinfo.
@@ -21,7 +21,7 @@ pub fn cpu_name() -> String {
 }
 
 /// Median and (min, max) of repeated timings.
-pub use crate::run::thread_cpu_seconds;
+pub use ancf_shell::run::thread_cpu_seconds;
 
 /// Seconds since the first call (monotonic wall clock).
 fn wall_seconds() -> f64 {
@@ -75,7 +75,14 @@ pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) 
         for r in 0..repeats + 1 {
             let t0 = thread_cpu_seconds();
             for _ in 0..calls {
-                evaluate(&er, &q, &qd, 1.0, 0.01, want_h, &mut ws, &mut alpha, &mut out).unwrap();
+                evaluate(
+                    &er,
+                    &EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.01, want_tangent: want_h },
+                    &mut ws,
+                    &mut alpha,
+                    &mut out,
+                )
+                .unwrap();
                 std::hint::black_box(&out);
             }
             if r > 0 {
@@ -87,11 +94,15 @@ pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) 
     (run(false), run(true))
 }
 
-use crate::assembly::Assembly;
-use crate::linsolve::LinearSolver;
-use crate::model::Model;
-use crate::scene::Scene;
-use crate::simulation::Simulation;
+use ancf_shell::assembly::{Assembly, TangentWeights};
+use ancf_shell::linsolve::Method;
+
+/// The stiffness tangent alone.
+const STIFFNESS: TangentWeights = TangentWeights { ck: 1.0, cd: 0.0 };
+use ancf_shell::linsolve::LinearSolver;
+use ancf_shell::model::Model;
+use ancf_shell::scene::Scene;
+use ancf_shell::Simulation;
 use serde_json::json;
 
 /// Chrono's ANCF shell benchmark strip: 1 x 0.1 x 0.01 m, rho 500, E 2.1e7, nu 0.3, no damping,
@@ -167,13 +178,13 @@ pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64,
     let t_setup = Instant::now();
     let model = Model::new(&square_plate(n, threads)).expect("model");
     let mut asm = Assembly::new(&model);
-    let mut lin = LinearSolver::new(asm.n, &asm.col_ptr, &asm.row_idx);
+    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto);
     let x = model.reference_state();
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];
     let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
     // first factorization includes the symbolic analysis: count it as set-up
-    asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).expect("assembly");
+    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
     lin.factorize(&asm.vals, true).expect("factorization");
     let setup = t_setup.elapsed().as_secs_f64();
     let (mut te, mut tf, mut ts) = (Vec::new(), Vec::new(), Vec::new());
@@ -181,14 +192,14 @@ pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64,
         // thread CPU time with one thread (robust to machine load); wall time with more
         let clock = |threads: usize| if threads == 1 { thread_cpu_seconds() } else { wall_seconds() };
         let t0 = clock(threads);
-        asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).expect("assembly");
+        asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
         te.push(clock(threads) - t0);
         let t1 = thread_cpu_seconds();
         lin.factorize(&asm.vals, true).expect("factorization");
         tf.push(thread_cpu_seconds() - t1);
         let mut rhs: Vec<f64> = model.free.iter().map(|&g| 1.0 + f[g]).collect();
         let t2 = thread_cpu_seconds();
-        lin.solve(&mut rhs);
+        lin.solve(&mut rhs).expect("solve");
         ts.push(thread_cpu_seconds() - t2);
     }
     (asm.n, stats(te).0, stats(tf).0, stats(ts).0, setup, peak_memory_mib())
@@ -199,14 +210,13 @@ pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64,
 /// CPU time: (unknowns, median
 /// microseconds per factorization and solve for dense, sparse supernodal, sparse simplicial).
 pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 3]) {
-    use crate::linsolve::Method;
     let model = Model::new(&square_plate(n, 1)).expect("model");
     let mut asm = Assembly::new(&model);
     let x = model.reference_state();
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];
     let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
-    asm.internal(&model, &x, &v, 1.0, 0.0, true, &mut eas, &mut f).expect("assembly");
+    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
     let methods = [Method::Dense, Method::Supernodal, Method::Simplicial];
     let mut solvers: Vec<LinearSolver> =
         methods.iter().map(|&m| LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, m)).collect();
@@ -225,7 +235,7 @@ pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 3]) {
             for _ in 0..inner {
                 s.factorize(&asm.vals, true).expect("factorization");
                 rhs.copy_from_slice(&rhs0);
-                s.solve(&mut rhs);
+                s.solve(&mut rhs).expect("solve");
             }
             times[k].push(1e6 * (thread_cpu_seconds() - t0) / inner as f64);
         }
@@ -249,8 +259,8 @@ pub fn growth_exponent(x: &[f64], y: &[f64]) -> f64 {
 /// One run of `steps` steps of `dt` through the FMU adapter (`adapter`) or on a bare
 /// [`Simulation`], set-up included; returns the thread CPU seconds of the steps.
 pub fn fmu_steps_once(scene_path: &std::path::Path, adapter: bool, dt: f64, steps: usize) -> f64 {
-    use crate::fmi::{Instance, Logger, Sink};
-    use crate::simulation::Simulation;
+    use ancf_shell::fmi::{Instance, Logger, Sink};
+    use ancf_shell::Simulation;
     if adapter {
         let dir = std::env::temp_dir().join(format!("ancf-bench-fmu1-{}", std::process::id())).join("resources");
         std::fs::create_dir_all(&dir).expect("temp dir");
@@ -280,7 +290,7 @@ pub fn fmu_steps_once(scene_path: &std::path::Path, adapter: bool, dt: f64, step
 }
 
 /// Thread CPU seconds of `steps` communication steps of `dt` through the FMU adapter
-/// ([`crate::fmi::Instance::do_step`], no logger) and of the same steps on a bare
+/// ([`ancf_shell::fmi::Instance::do_step`], no logger) and of the same steps on a bare
 /// [`Simulation`] (`advance`), `repeats` times, alternating which goes first: (median adapter,
 /// median bare).
 pub fn fmu_adapter_timing(scene_path: &std::path::Path, dt: f64, steps: usize, repeats: usize) -> (f64, f64) {

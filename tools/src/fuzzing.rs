@@ -24,12 +24,12 @@
 //! internal steps, and the solver settings the fuzzer may set (step size, minimum step,
 //! iteration limits, load steps) are kept in ranges that bound the work of one call.
 
-use crate::fmi::ffi::*;
-use crate::fmi::instance::{Instance, Mode};
-use crate::fmi::logger::{Cat, LOG_CATEGORIES};
-use crate::fmi::types::*;
-use crate::scene::{MeshSpec, Scene};
-use crate::simulation::Simulation;
+use ancf_shell::fmi::ffi::*;
+use ancf_shell::fmi::instance::{Instance, Mode};
+use ancf_shell::fmi::logger::{Cat, LOG_CATEGORIES};
+use ancf_shell::fmi::types::*;
+use ancf_shell::scene::{MeshSpec, Scene};
+use ancf_shell::Simulation;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::ffi::{c_void, CStr, CString};
@@ -70,7 +70,7 @@ pub fn scene(data: &[u8]) {
     };
     let Ok(mut value) = serde_json::from_str::<serde_json::Value>(json) else { return };
     for line in sets.lines().take(8) {
-        if let Err(e) = crate::scene::apply_override(&mut value, line) {
+        if let Err(e) = ancf_shell::scene::apply_override(&mut value, line) {
             let _ = e.to_string();
         }
     }
@@ -86,9 +86,9 @@ pub fn scene(data: &[u8]) {
     }
     // The FMU's path (packager and fmi2Instantiate): GUID, variable table, model description.
     if let Ok(text) = serde_json::to_string(&value) {
-        match crate::fmi::describe(&text) {
+        match ancf_shell::fmi::describe(&text) {
             Ok((sc, expanded, table, guid)) => {
-                let xml = crate::fmi::xml::model_description(&sc, &table, &guid);
+                let xml = ancf_shell::fmi::xml::model_description(&sc, &table, &guid);
                 assert!(xml.contains(&guid), "the model description lacks the GUID");
                 // every variable is addressable by its value reference
                 for (k, v) in table.vars.iter().enumerate() {
@@ -137,25 +137,25 @@ impl Kind {
     }
 }
 
-const DYNAMIC_SCENE: &str = include_str!("../fuzz/scenes/tiny_dynamic.json");
-const STATIC_SCENE: &str = include_str!("../fuzz/scenes/tiny_static.json");
-const PLAIN_SCENE: &str = include_str!("../fuzz/scenes/tiny_plain.json");
+const DYNAMIC_SCENE: &str = include_str!("../../fuzz/scenes/tiny_dynamic.json");
+const STATIC_SCENE: &str = include_str!("../../fuzz/scenes/tiny_static.json");
+const PLAIN_SCENE: &str = include_str!("../../fuzz/scenes/tiny_plain.json");
 
 /// An unpacked FMU's resources for one of the fuzzing scenes.
 pub struct Fmu {
     pub dir: PathBuf,
     pub uri: CString,
     pub guid: CString,
-    pub table: crate::fmi::Table,
+    pub table: ancf_shell::fmi::Table,
 }
 
 fn make_fmu(text: &str) -> Fmu {
-    let (scene, _, table, guid) = crate::fmi::describe(text).expect("the fuzzing scene is valid");
-    let sum = crate::fmi::hash::sha256(text.as_bytes());
+    let (scene, _, table, guid) = ancf_shell::fmi::describe(text).expect("the fuzzing scene is valid");
+    let sum = ancf_shell::fmi::hash::sha256(text.as_bytes());
     let tag: String = sum[..6].iter().map(|b| format!("{b:02x}")).collect();
     let dir = std::env::temp_dir().join(format!("ancf-shell-fuzz-{tag}")).join("resources");
     std::fs::create_dir_all(&dir).expect("cannot create the fuzzing resources directory");
-    let file = dir.join(format!("{}.json", crate::fmi::xml::model_identifier(&scene)));
+    let file = dir.join(format!("{}.json", ancf_shell::fmi::xml::model_identifier(&scene)));
     if std::fs::read_to_string(&file).ok().as_deref() != Some(text) {
         // write and rename: parallel fuzzing jobs never see a half-written scene
         let tmp = dir.with_file_name(format!("scene.{}.tmp", std::process::id()));
@@ -322,7 +322,7 @@ fn step_in_budget(c: fmi2Component, tc: f64, h: f64) -> bool {
     if !(dt.is_finite() && dt > 0.0) || h > 16.0 * dt {
         return false;
     }
-    let it = &sim.integrator;
+    let it = &d.integrator;
     let halvings = (dt / it.min_step).log2().max(0.0) + 2.0;
     let steps = (h / dt).ceil() + 1.0;
     it.max_iterations as f64 * halvings * steps <= 20000.0
@@ -360,14 +360,14 @@ fn fold(name: &str, v: f64, integer: bool) -> f64 {
 /// length and GUID; SHA-256 checksum), as `state::encode` writes them.
 pub fn frame(guid: &str, payload: &[u8]) -> Vec<u8> {
     let mut b = Vec::with_capacity(payload.len() + guid.len() + 60);
-    b.extend_from_slice(crate::fmi::state::MAGIC);
-    b.extend_from_slice(&crate::fmi::state::FORMAT_VERSION.to_le_bytes());
+    b.extend_from_slice(ancf_shell::fmi::state::MAGIC);
+    b.extend_from_slice(&ancf_shell::fmi::state::FORMAT_VERSION.to_le_bytes());
     let total = (12 + 4 + 8 + 4 + guid.len() + payload.len() + 32) as u64;
     b.extend_from_slice(&total.to_le_bytes());
     b.extend_from_slice(&(guid.len() as u32).to_le_bytes());
     b.extend_from_slice(guid.as_bytes());
     b.extend_from_slice(payload);
-    let sum = crate::fmi::hash::sha256(&b);
+    let sum = ancf_shell::fmi::hash::sha256(&b);
     b.extend_from_slice(&sum);
     b
 }
@@ -1495,7 +1495,7 @@ pub fn state(data: &[u8]) {
     // read every variable and the status back
     h.get_real(0, &reals(kind));
     let mut p = Prog::default();
-    for v in f.table.vars.iter().filter(|v| v.ty == crate::fmi::vars::VarType::Integer) {
+    for v in f.table.vars.iter().filter(|v| v.ty == ancf_shell::fmi::vars::VarType::Integer) {
         p.op(0, op::GET_INTEGER).bytes(&[1, v.vr as u8]);
     }
     p.op(0, op::STATUS).bytes(&[1, 2]).op(0, op::STATUS).bytes(&[3, 3]);
@@ -1594,7 +1594,7 @@ impl Prog {
 
 /// The value references of the Real variables of scene `k`.
 fn reals(k: Kind) -> Vec<u32> {
-    fmu(k).table.vars.iter().filter(|v| v.ty == crate::fmi::vars::VarType::Real).map(|v| v.vr).collect()
+    fmu(k).table.vars.iter().filter(|v| v.ty == ancf_shell::fmi::vars::VarType::Real).map(|v| v.vr).collect()
 }
 
 fn vr_of(k: Kind, name: &str) -> u32 {

@@ -1,8 +1,26 @@
-//! Time profiles of loads and prescribed motions.
+//! Time profiles of loads and prescribed motions, as the solver evaluates them (the scene's
+//! `Profile` is mapped onto this type when the model is built).
 
-use crate::scene::Profile;
+use crate::scene;
+
+/// A scalar function of time (s).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Profile {
+    Constant(f64),
+    /// 0 before `t0`, `value` from `t0` on.
+    Step { t0: f64, value: f64 },
+    /// 0 before `t0`, linear to `value` at `t1`, held after.
+    Ramp { t0: f64, t1: f64, value: f64 },
+    /// Piecewise linear in `[t, v]` rows (times increasing), held constant outside.
+    Table(Vec<[f64; 2]>),
+    /// `amplitude sin(2 pi frequency t + phase)`.
+    Sine { amplitude: f64, frequency: f64, phase: f64 },
+}
 
 impl Profile {
+    /// The zero profile.
+    pub const ZERO: Profile = Profile::Constant(0.0);
+
     /// The profile's value at time `t` (s).
     pub fn value(&self, t: f64) -> f64 {
         match self {
@@ -37,6 +55,20 @@ impl Profile {
             }
             Profile::Sine { amplitude, frequency, phase } => {
                 amplitude * (2.0 * std::f64::consts::PI * frequency * t + phase).sin()
+            }
+        }
+    }
+}
+
+impl From<&scene::Profile> for Profile {
+    fn from(p: &scene::Profile) -> Self {
+        match p {
+            scene::Profile::Constant(v) => Profile::Constant(*v),
+            scene::Profile::Step { t0, value } => Profile::Step { t0: *t0, value: *value },
+            scene::Profile::Ramp { t0, t1, value } => Profile::Ramp { t0: *t0, t1: *t1, value: *value },
+            scene::Profile::Table(rows) => Profile::Table(rows.clone()),
+            scene::Profile::Sine { amplitude, frequency, phase } => {
+                Profile::Sine { amplitude: *amplitude, frequency: *frequency, phase: *phase }
             }
         }
     }

@@ -13,8 +13,8 @@
 //! The library is found with `--lib`, else `$ANCF_SHELL_LIB`, else `libancf_shell.so` beside
 //! the running executable (cargo puts both in `target/<profile>/`).
 
-use crate::fmi::vars::{Causality, Table};
-use crate::fmi::xml::{esc, model_description, model_identifier};
+use ancf_shell::fmi::vars::{Causality, Table};
+use ancf_shell::fmi::xml::{esc, model_description, model_identifier};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -100,7 +100,7 @@ pub struct PackageInfo {
 pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo, String> {
     let text =
         std::fs::read_to_string(scene_path).map_err(|e| format!("cannot read scene {}: {e}", scene_path.display()))?;
-    let (scene, _, table, guid) = crate::fmi::describe(&text)?;
+    let (scene, _, table, guid) = ancf_shell::fmi::describe(&text)?;
     let id = model_identifier(&scene);
     let xml = model_description(&scene, &table, &guid);
     let so = std::fs::read(lib).map_err(|e| format!("cannot read the library {}: {e}", lib.display()))?;
@@ -125,7 +125,7 @@ pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo,
     Ok(PackageInfo { model_identifier: id, guid, variables: table.vars.len() })
 }
 
-fn index_html(scene: &crate::Scene, t: &Table, id: &str, guid: &str) -> String {
+fn index_html(scene: &ancf_shell::Scene, t: &Table, id: &str, guid: &str) -> String {
     let mut h = String::new();
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
     h.push_str(&format!("<title>{}</title>", esc(id)));

@@ -1,0 +1,339 @@
+//! HHT-alpha: unknowns are the new accelerations; Newmark updates with
+//! gamma = (1 - 2 alpha)/2, beta = (1 - alpha)^2/4; residual
+//! `M a1 + (1 + alpha)(f_int(x1, v1) - f_ext(t1)) - alpha (f_int - f_ext)_n = 0`;
+//! Newton matrix `M + (1 + alpha)(gamma h D + beta h^2 K)`.
+//!
+//! Convergence as in Chrono: |R|_2 < abstol, or WRMS of the acceleration correction with weights
+//! 1/(reltol |a_n| + abstol) below 1. Chrono-compatible mode is alpha = 0, zero initial
+//! acceleration and one Jacobian per step; the defaults are a Jacobian kept across steps and a
+//! consistent initial acceleration. A failed step restores the whole state and is retried with
+//! half the step.
+
+use super::newton::{NewtonSettings, NewtonSystem};
+use super::{wrms, AttemptError, Context, Forces, SolveError, State};
+use crate::assembly::{LoadPoint, TangentWeights};
+use crate::model::settings::{InitialAcceleration, JacobianPolicy, TangentKind};
+use crate::model::{DynamicSettings, Dof, HhtSettings, Quantity};
+use crate::problem::Problem;
+
+/// The HHT-alpha integrator and its buffers (allocated once: no allocation per step).
+pub(crate) struct Hht {
+    pub settings: DynamicSettings,
+    /// Whether the outputs need a force evaluation at the end of each step (alpha != 0 needs
+    /// the force term; reactions and the strain energy are outputs of the final state).
+    needs_final_eval: bool,
+    /// Start time and length of the current `advance` (for input interpolation).
+    hold: (f64, f64),
+    /// Rollback copies: the state at the start of `advance`, and before the current step.
+    saved: State,
+    backup: State,
+    held_inputs: Vec<f64>,
+    forces: Forces,
+    /// The step's iterates: coordinates, velocities, accelerations (all coordinates).
+    next: Iterate,
+}
+
+/// The new coordinates, velocities and accelerations of a step.
+struct Iterate {
+    x1: Vec<f64>,
+    v1: Vec<f64>,
+    a1: Vec<f64>,
+}
+
+/// Newmark/HHT coefficients of one step.
+#[derive(Clone, Copy)]
+struct Coefficients {
+    h: f64,
+    alpha: f64,
+    gamma: f64,
+    beta: f64,
+    t1: f64,
+}
+
+impl Coefficients {
+    fn new(alpha: f64, t: f64, h: f64) -> Coefficients {
+        Coefficients { h, alpha, gamma: 0.5 - alpha, beta: 0.25 * (1.0 - alpha) * (1.0 - alpha), t1: t + h }
+    }
+
+    /// Weights of K and D in the Newton matrix.
+    fn tangent(&self) -> TangentWeights {
+        let h = self.h;
+        TangentWeights { ck: (1.0 + self.alpha) * self.beta * h * h, cd: (1.0 + self.alpha) * self.gamma * h }
+    }
+
+    /// Newmark position of coordinate `g` from the old state and the new acceleration.
+    #[inline]
+    fn position(&self, s: &State, a1: f64, g: usize) -> f64 {
+        let h = self.h;
+        s.x[g] + h * s.v[g] + h * h * ((0.5 - self.beta) * s.a[g] + self.beta * a1)
+    }
+
+    /// Newmark velocity of coordinate `g`.
+    #[inline]
+    fn velocity(&self, s: &State, a1: f64, g: usize) -> f64 {
+        s.v[g] + self.h * ((1.0 - self.gamma) * s.a[g] + self.gamma * a1)
+    }
+}
+
+impl Hht {
+    pub fn new(settings: DynamicSettings, model: &crate::model::Model, template: &State) -> Hht {
+        let ndof = model.ndof();
+        let needs_final_eval = settings.integrator.alpha != 0.0
+            || model.outputs.iter().any(|o| {
+                matches!(o.quantity, Quantity::ReactionForce | Quantity::ReactionMoment | Quantity::StrainEnergy)
+            });
+        Hht {
+            settings,
+            needs_final_eval,
+            hold: (0.0, 0.0),
+            saved: template.clone(),
+            backup: template.clone(),
+            held_inputs: Vec::new(),
+            forces: Forces::new(ndof),
+            next: Iterate { x1: template.x.clone(), v1: vec![0.0; ndof], a1: vec![0.0; ndof] },
+        }
+    }
+
+    fn integrator(&self) -> &HhtSettings {
+        &self.settings.integrator
+    }
+
+    /// The initial state: forces at t0, a consistent initial acceleration when asked for
+    /// (M_ff a0 = (f_ext - f_int)_f, prescribed accelerations taken as zero), and the force
+    /// terms HHT needs.
+    pub fn initialize(&mut self, cx: &mut Context) -> Result<(), SolveError> {
+        let t = cx.state.t;
+        let fail = |e: String| SolveError::NoConvergence { t, h: 0.0, reason: format!("initial state: {e}") };
+        self.forces.evaluate_at(cx).map_err(|e| fail(format!("{e}")))?;
+        if self.integrator().initial_acceleration == InitialAcceleration::Consistent {
+            let (fi, fe, free) = (&self.forces.fi, &self.forces.fe, cx.problem.free());
+            let fill = |rhs: &mut [f64]| {
+                for (i, &g) in free.iter().enumerate() {
+                    rhs[i] = fe[g] - fi[g];
+                }
+            };
+            let a0 = cx
+                .newton
+                .solve_linear((cx.problem.mass_matrix(), true), fill, cx.stats)
+                .map_err(|e| fail(format!("mass matrix: {e}")))?;
+            for (i, &g) in cx.problem.free().iter().enumerate() {
+                cx.state.a[g] = a0[i];
+            }
+        }
+        self.forces.record(&cx.problem, cx.state, true);
+        Ok(())
+    }
+
+    /// Advances the time by `dt` (s), covering it by internal steps of at most the scene's step
+    /// size, cutting back on failure. On error the state is left exactly as it was.
+    pub fn advance(&mut self, cx: &mut Context, dt: f64) -> Result<(), SolveError> {
+        self.saved.clone_from(cx.state);
+        let t_end = cx.state.t + dt;
+        self.hold = (cx.state.t, dt);
+        let h_nominal = self.settings.dt;
+        while cx.state.t < t_end - 1e-12 * h_nominal.max(t_end.abs() * 1e-3) {
+            let remaining = t_end - cx.state.t;
+            let mut h = cx.state.h_next.min(h_nominal);
+            if remaining < h * (1.0 + 1e-9) {
+                h = remaining;
+            }
+            // the time must advance: at a large t a small step vanishes in rounding
+            if cx.state.t + h <= cx.state.t {
+                let t = cx.state.t;
+                cx.state.clone_from(&self.saved);
+                return Err(SolveError::TimeResolution { t, h });
+            }
+            if let Err(e) = self.step_with_cutback(cx, h) {
+                cx.state.clone_from(&self.saved);
+                return Err(e);
+            }
+        }
+        cx.state.t = t_end.max(cx.state.t);
+        cx.state.inputs_prev.clone_from(&cx.state.inputs);
+        Ok(())
+    }
+
+    /// One internal step of at most `h`, halved on failure down to the minimum step; regrows
+    /// a cut-back step after successes.
+    fn step_with_cutback(&mut self, cx: &mut Context, mut h: f64) -> Result<(), SolveError> {
+        let h_nominal = self.settings.dt;
+        let reuse = self.integrator().jacobian == JacobianPolicy::Reuse;
+        loop {
+            self.backup.clone_from(cx.state);
+            let mut result = self.try_step(cx, h);
+            if result.is_err() && reuse && cx.newton.has_kept() {
+                // the kept matrix may be too old: retry once with a fresh one
+                cx.state.clone_from(&self.backup);
+                cx.newton.forget();
+                result = self.try_step(cx, h);
+            }
+            match result {
+                Ok(()) => {
+                    cx.stats.steps += 1;
+                    cx.state.good_steps += 1;
+                    // regrow a cut-back step (from h_next: a short final step of an interval
+                    // must not shrink it)
+                    if cx.state.h_next < h_nominal && cx.state.good_steps >= 4 {
+                        cx.state.h_next = (2.0 * cx.state.h_next).min(h_nominal);
+                        cx.state.good_steps = 0;
+                    }
+                    return Ok(());
+                }
+                Err(e) => {
+                    cx.state.clone_from(&self.backup);
+                    cx.newton.forget();
+                    cx.stats.cutbacks += 1;
+                    cx.state.good_steps = 0;
+                    h *= 0.5;
+                    if h < self.integrator().min_step {
+                        return Err(SolveError::NoConvergence { t: cx.state.t, h: 2.0 * h, reason: format!("{e}") });
+                    }
+                    cx.state.h_next = h;
+                }
+            }
+        }
+    }
+
+    /// The predictor: a1 = a, prescribed coordinates from their motion (inputs moving
+    /// linearly across the `advance` interval) and the accelerations that reach them.
+    fn predict(&mut self, problem: &Problem, s: &State, c: &Coefficients) {
+        let n = &mut self.next;
+        n.a1.copy_from_slice(&s.a);
+        n.x1.copy_from_slice(&s.x);
+        if problem.has_motions() {
+            let (ta, span) = self.hold;
+            let f = if span > 0.0 { ((c.t1 - ta) / span).clamp(0.0, 1.0) } else { 1.0 };
+            self.held_inputs.clear();
+            self.held_inputs.extend(s.inputs_prev.iter().zip(&s.inputs).map(|(a, b)| a + f * (b - a)));
+            problem.apply_motions(c.t1, &self.held_inputs, &mut n.x1);
+        }
+        let (h, beta) = (c.h, c.beta);
+        for (g, dof) in problem.dofs().iter().enumerate() {
+            match dof {
+                Dof::Fixed => n.a1[g] = 0.0,
+                Dof::Prescribed(_) => {
+                    n.a1[g] = (n.x1[g] - s.x[g] - h * s.v[g] - h * h * (0.5 - beta) * s.a[g]) / (beta * h * h);
+                }
+                Dof::Free(_) => {}
+            }
+        }
+    }
+
+    /// One HHT step of size `h`; on error the caller restores the state.
+    fn try_step(&mut self, cx: &mut Context, h: f64) -> Result<(), AttemptError> {
+        let c = Coefficients::new(self.integrator().alpha, cx.state.t, h);
+        self.predict(&cx.problem, cx.state, &c);
+        let hs = &self.settings.integrator;
+        let newton = NewtonSettings {
+            max_iterations: hs.max_iterations,
+            every_iteration: hs.jacobian == JacobianPolicy::EveryIteration,
+            matrix_key: h,
+            reuse_kept: hs.jacobian == JacobianPolicy::Reuse,
+        };
+        let mut sys = StepSystem {
+            problem: &mut cx.problem,
+            state: cx.state,
+            next: &mut self.next,
+            forces: &mut self.forces,
+            c,
+            settings: hs,
+        };
+        let solved = cx.newton.solve(&mut sys, &newton, cx.stats);
+        // a slow solve (converged or out of iterations) refreshes the kept matrix next time
+        let finished = matches!(solved, Ok(_) | Err(AttemptError::Iterations { .. }));
+        if newton.reuse_kept && finished && cx.stats.last_residuals.len() > hs.reuse_iterations {
+            cx.newton.forget();
+        }
+        solved?;
+        self.finish_step(cx, &c)
+    }
+
+    /// The new state from the converged accelerations, and its forces when the outputs or the
+    /// next step need them.
+    fn finish_step(&mut self, cx: &mut Context, c: &Coefficients) -> Result<(), AttemptError> {
+        let n = &mut self.next;
+        for (g, dof) in cx.problem.dofs().iter().enumerate() {
+            if matches!(dof, Dof::Free(_)) {
+                n.x1[g] = c.position(cx.state, n.a1[g], g);
+            }
+            if !matches!(dof, Dof::Fixed) {
+                n.v1[g] = c.velocity(cx.state, n.a1[g], g);
+            }
+        }
+        std::mem::swap(&mut cx.state.x, &mut n.x1);
+        std::mem::swap(&mut cx.state.v, &mut n.v1);
+        std::mem::swap(&mut cx.state.a, &mut n.a1);
+        cx.state.t = c.t1;
+        if self.needs_final_eval {
+            self.forces.evaluate_at(cx)?;
+            self.forces.record(&cx.problem, cx.state, true);
+        }
+        Ok(())
+    }
+}
+
+/// One step's nonlinear system in the new accelerations.
+struct StepSystem<'s, 'p> {
+    problem: &'s mut Problem<'p>,
+    state: &'s mut State,
+    next: &'s mut Iterate,
+    forces: &'s mut Forces,
+    c: Coefficients,
+    settings: &'s HhtSettings,
+}
+
+impl NewtonSystem for StepSystem<'_, '_> {
+    const RESIDUAL_TEST: bool = false;
+
+    fn residual(&mut self, matrix: bool, rhs: &mut [f64]) -> Result<f64, AttemptError> {
+        let (s, n, c) = (&mut *self.state, &mut *self.next, self.c);
+        for (g, dof) in self.problem.dofs().iter().enumerate() {
+            if matches!(dof, Dof::Fixed) {
+                n.v1[g] = 0.0;
+                continue;
+            }
+            if matches!(dof, Dof::Free(_)) {
+                n.x1[g] = c.position(s, n.a1[g], g);
+            }
+            n.v1[g] = c.velocity(s, n.a1[g], g);
+        }
+        let tangent = matrix.then(|| c.tangent());
+        let f = &mut *self.forces;
+        s.strain_energy = self.problem.internal((&n.x1, &n.v1), tangent, &mut s.eas, &mut f.fi)?;
+        let at = LoadPoint { t: c.t1, x: &n.x1, inputs: &s.inputs, load_factor: 1.0 };
+        self.problem.external(&at, tangent, &mut f.fe)?;
+        self.problem.mass_times(&n.a1, &mut f.ma);
+        let mut rn = 0.0f64;
+        for (i, &g) in self.problem.free().iter().enumerate() {
+            let r = f.ma[g] + (1.0 + c.alpha) * (f.fi[g] - f.fe[g]) - c.alpha * s.prev_force[g];
+            rhs[i] = -r;
+            rn += r * r;
+        }
+        if matrix {
+            self.problem.add_mass(self.settings.tangent == TangentKind::Symmetric);
+        }
+        Ok(rn.sqrt())
+    }
+
+    fn matrix(&self) -> (&[f64], bool) {
+        self.problem.matrix()
+    }
+
+    fn correct(&mut self, da: &[f64], residual: f64) -> Result<bool, AttemptError> {
+        for (i, &g) in self.problem.free().iter().enumerate() {
+            self.next.a1[g] += da[i];
+        }
+        // Chrono's test: |R|_2 < abstol, or the WRMS norm of the acceleration correction with
+        // weights 1/(reltol |a_n| + abstol) below 1.
+        let s = self.settings;
+        let err = wrms(da, &self.state.a, self.problem.free(), s.reltol, s.abstol);
+        if !err.is_finite() {
+            return Err(AttemptError::Diverged("non-finite correction".into()));
+        }
+        Ok(residual < s.abstol || err <= 1.0)
+    }
+
+    fn singular(&self) -> AttemptError {
+        AttemptError::Diverged("linear solve gave non-finite values".into())
+    }
+}

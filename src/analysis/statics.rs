@@ -1,0 +1,203 @@
+//! Static nonlinear solve: Newton with the exact tangent on `f_int(x) = lambda f_ext(x)`,
+//! load factor lambda stepped from 0 to 1 in the scene's increments, halved on failure and
+//! grown back after successes. Prescribed motions follow x = X + lambda (motion(0) - X).
+
+use super::newton::{NewtonSettings, NewtonSystem};
+use super::{AttemptError, Context, Forces, SolveError, State};
+use crate::assembly::{LoadPoint, TangentWeights};
+use crate::model::{Dof, Model, StaticSettings};
+use crate::problem::Problem;
+
+/// One converged load increment.
+#[derive(Clone, Debug)]
+pub struct StaticStep {
+    pub load_factor: f64,
+    pub iterations: usize,
+    /// Residual norms of the Newton iterations (N).
+    pub residuals: Vec<f64>,
+}
+
+/// Load stepping and its buffers.
+pub(crate) struct Statics {
+    pub settings: StaticSettings,
+    forces: Forces,
+    /// The reference coordinates, and the prescribed ones at full load.
+    reference: Vec<f64>,
+    target: Vec<f64>,
+    zero_v: Vec<f64>,
+    /// Size of the model (m): the scale of round-off and of divergence of corrections.
+    length: f64,
+    backup: State,
+    /// The converged load factor and the next increment.
+    lambda: f64,
+    increment: f64,
+}
+
+impl Statics {
+    pub fn new(settings: StaticSettings, model: &Model, template: &State) -> Statics {
+        let ndof = model.ndof();
+        let reference = model.reference_state();
+        Statics {
+            settings,
+            forces: Forces::new(ndof),
+            target: reference.clone(),
+            reference,
+            zero_v: vec![0.0; ndof],
+            length: model.mesh.extent().max(1e-300),
+            backup: template.clone(),
+            lambda: 0.0,
+            increment: 0.0,
+        }
+    }
+
+    fn nominal_increment(&self) -> f64 {
+        1.0 / self.settings.load_steps as f64
+    }
+
+    /// The forces of the current state (at the full load) and its reactions.
+    pub fn initialize(&mut self, cx: &mut Context) -> Result<(), SolveError> {
+        let t = cx.state.t;
+        self.forces.evaluate_at(cx).map_err(|e| SolveError::NoConvergence {
+            t,
+            h: 0.0,
+            reason: format!("initial state: {e}"),
+        })?;
+        self.forces.record(&cx.problem, cx.state, true);
+        Ok(())
+    }
+
+    /// Starts the load path at lambda = 0 from the current coordinates.
+    pub fn start(&mut self, state: &mut State) {
+        self.lambda = 0.0;
+        self.increment = self.nominal_increment();
+        state.t = 0.0;
+    }
+
+    /// The next converged increment (None when the full load is reached), cutting back on
+    /// failure; on error the state is that of the last converged increment.
+    pub fn next_increment(&mut self, cx: &mut Context) -> Result<Option<StaticStep>, SolveError> {
+        let nominal = self.nominal_increment();
+        while self.lambda < 1.0 - 1e-14 {
+            // keep load factors on a clean grid (0.6, not 0.6000000000000001)
+            let l1 = ((self.lambda + self.increment).min(1.0) * 1e12).round() / 1e12;
+            self.backup.clone_from(cx.state);
+            match self.solve_at(cx, l1) {
+                Ok(iterations) => {
+                    self.lambda = l1;
+                    cx.state.t = l1;
+                    cx.stats.steps += 1;
+                    if iterations <= 6 && self.increment < nominal {
+                        self.increment = (2.0 * self.increment).min(nominal);
+                    }
+                    let residuals = cx.stats.last_residuals.clone();
+                    return Ok(Some(StaticStep { load_factor: l1, iterations, residuals }));
+                }
+                Err(e) => {
+                    cx.state.clone_from(&self.backup);
+                    cx.stats.cutbacks += 1;
+                    self.increment *= 0.5;
+                    if self.increment < self.settings.min_increment {
+                        return Err(SolveError::StaticFailed { load_factor: self.lambda, reason: format!("{e}") });
+                    }
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// Equilibrium at load factor `lambda`; the number of Newton corrections.
+    fn solve_at(&mut self, cx: &mut Context, lambda: f64) -> Result<usize, AttemptError> {
+        // prescribed coordinates along the load path
+        self.target.copy_from_slice(&self.reference);
+        cx.problem.apply_motions(0.0, &cx.state.inputs, &mut self.target);
+        for (g, dof) in cx.problem.dofs().iter().enumerate() {
+            if let Dof::Prescribed(_) = dof {
+                cx.state.x[g] = self.reference[g] + lambda * (self.target[g] - self.reference[g]);
+            }
+        }
+        cx.state.v.fill(0.0);
+        let settings = NewtonSettings {
+            max_iterations: self.settings.max_iterations,
+            every_iteration: true,
+            matrix_key: lambda,
+            reuse_kept: false,
+        };
+        let mut sys = IncrementSystem {
+            problem: &mut cx.problem,
+            state: cx.state,
+            forces: &mut self.forces,
+            zero_v: &self.zero_v,
+            lambda,
+            tolerance: self.settings.tolerance,
+            length: self.length,
+            force_scale: 0.0,
+            tiny_step: false,
+        };
+        let iterations = cx.newton.solve(&mut sys, &settings, cx.stats)?;
+        self.forces.record(&cx.problem, cx.state, false);
+        Ok(iterations)
+    }
+}
+
+/// Equilibrium at one load factor, in the free coordinates.
+struct IncrementSystem<'s, 'p> {
+    problem: &'s mut Problem<'p>,
+    state: &'s mut State,
+    forces: &'s mut Forces,
+    zero_v: &'s [f64],
+    lambda: f64,
+    tolerance: f64,
+    length: f64,
+    /// |f_ext| + |f_int| of the last evaluation, combined: the force scale of the test.
+    force_scale: f64,
+    /// Set when the last correction was at round-off size (1e-13 of the model size): the
+    /// residual has then reached its floating-point floor.
+    tiny_step: bool,
+}
+
+impl NewtonSystem for IncrementSystem<'_, '_> {
+    const RESIDUAL_TEST: bool = true;
+
+    fn residual(&mut self, matrix: bool, rhs: &mut [f64]) -> Result<f64, AttemptError> {
+        let s = &mut *self.state;
+        let f = &mut *self.forces;
+        let tangent = matrix.then_some(TangentWeights { ck: 1.0, cd: 0.0 });
+        s.strain_energy = self.problem.internal((&s.x, self.zero_v), tangent, &mut s.eas, &mut f.fi)?;
+        let at = LoadPoint { t: 0.0, x: &s.x, inputs: &s.inputs, load_factor: self.lambda };
+        self.problem.external(&at, tangent, &mut f.fe)?;
+        let mut rn = 0.0f64;
+        for (i, &g) in self.problem.free().iter().enumerate() {
+            let r = f.fi[g] - f.fe[g];
+            rhs[i] = -r;
+            rn += r * r;
+        }
+        // force scale: applied loads and the internal forces they balance (reactions too)
+        self.force_scale = f.fe.iter().chain(f.fi.iter()).map(|v| v * v).sum::<f64>().sqrt();
+        Ok(rn.sqrt())
+    }
+
+    fn matrix(&self) -> (&[f64], bool) {
+        self.problem.matrix()
+    }
+
+    fn residual_converged(&mut self, norm: f64) -> bool {
+        norm <= self.tolerance * self.force_scale.max(1e-300) || self.tiny_step
+    }
+
+    fn correct(&mut self, dx: &[f64], _residual: f64) -> Result<bool, AttemptError> {
+        let mut dmax = 0.0f64;
+        for (i, &g) in self.problem.free().iter().enumerate() {
+            self.state.x[g] += dx[i];
+            dmax = dmax.max(dx[i].abs());
+        }
+        self.tiny_step = dmax <= 1e-13 * self.length;
+        if dmax > 10.0 * self.length {
+            return Err(AttemptError::Diverged(format!("Newton correction {dmax:.3e} m exceeds 10x the model size")));
+        }
+        Ok(false)
+    }
+
+    fn singular(&self) -> AttemptError {
+        AttemptError::Diverged("the tangent is singular: is rigid-body motion left unconstrained?".into())
+    }
+}

@@ -1,0 +1,474 @@
+//! Builds a [`Model`] from a validated scene: mesh and node sets, elements, the DOF map of the
+//! constraints, loads, point masses and springs, outputs. Each builder maps one part of the
+//! scene; errors name the scene field.
+
+use super::held::check_held;
+use super::*;
+use crate::element::{ElementRef, Quadrature, Remedies};
+use crate::material::Material;
+use crate::scene::{
+    ConstraintSpec, DofSelection, LoadSpec, MaterialSpec, MeshSpec, NodeSetSpec, Scene, SceneError,
+};
+use crate::section::{Layer, Section};
+use std::collections::BTreeMap;
+
+/// `ids`: node id -> node index for an explicit mesh whose nodes have ids.
+fn resolve_set(
+    mesh: &Mesh,
+    ids: Option<&BTreeMap<usize, usize>>,
+    name: &str,
+    spec: &NodeSetSpec,
+) -> Result<Vec<usize>, SceneError> {
+    let path = format!("node_sets.{name}");
+    let nodes: Vec<usize> = match spec {
+        NodeSetSpec::Indices(v) => {
+            let mut v = v.clone();
+            for (i, n) in v.iter_mut().enumerate() {
+                match ids {
+                    Some(ids) => match ids.get(n) {
+                        Some(&k) => *n = k,
+                        None => {
+                            return Err(SceneError::new(
+                                &format!("{path}.indices.{i}"),
+                                format!("node id {n} does not exist (no node of mesh.explicit has this `id`)"),
+                            ))
+                        }
+                    },
+                    None if *n >= mesh.num_nodes() => {
+                        return Err(SceneError::new(
+                            &format!("{path}.indices.{i}"),
+                            format!("node index {n} does not exist (the mesh has {} nodes)", mesh.num_nodes()),
+                        ))
+                    }
+                    None => {}
+                }
+            }
+            v.sort_unstable();
+            v.dedup();
+            v
+        }
+        NodeSetSpec::Box { min, max } => (0..mesh.num_nodes())
+            .filter(|&n| (0..3).all(|d| mesh.positions[n][d] >= min[d] && mesh.positions[n][d] <= max[d]))
+            .collect(),
+        NodeSetSpec::Nearest(p) => {
+            let mut best = 0;
+            let mut bd = f64::INFINITY;
+            for n in 0..mesh.num_nodes() {
+                let d = norm(&sub(&mesh.positions[n], p));
+                if d < bd {
+                    bd = d;
+                    best = n;
+                }
+            }
+            vec![best]
+        }
+    };
+    if nodes.is_empty() {
+        return Err(SceneError::new(&path, "the selector matches no node"));
+    }
+    Ok(nodes)
+}
+
+/// The mesh, and for an explicit mesh with node ids the map id -> node index.
+fn build_mesh(spec: &MeshSpec) -> Result<(Mesh, Option<BTreeMap<usize, usize>>), SceneError> {
+    Ok(match spec {
+        MeshSpec::Plate(p) => (Mesh::plate(p.origin, p.x_axis, p.y_axis, p.length_x, p.length_y, p.nx, p.ny), None),
+        MeshSpec::CylinderPanel(c) => {
+            (Mesh::cylinder_panel(c.radius, c.angle_deg.to_radians(), c.length, c.nx, c.ny), None)
+        }
+        MeshSpec::Explicit(m) => {
+            let ids = m.node_ids()?;
+            let index = |i: usize, k: usize, n: usize| {
+                ids.get(&n).copied().ok_or_else(|| {
+                    SceneError::new(&format!("mesh.explicit.elements.{i}.{k}"), format!("node {n} does not exist"))
+                })
+            };
+            let mut elements = Vec::with_capacity(m.elements.len());
+            for (i, e) in m.elements.iter().enumerate() {
+                elements.push([index(i, 0, e[0])?, index(i, 1, e[1])?, index(i, 2, e[2])?, index(i, 3, e[3])?]);
+            }
+            let mesh = Mesh {
+                positions: m.nodes.iter().map(|n| n.position).collect(),
+                gradients: m.nodes.iter().map(|n| n.gradient).collect(),
+                elements,
+            };
+            (mesh, m.nodes.iter().any(|n| n.id.is_some()).then_some(ids))
+        }
+    })
+}
+
+fn material_of(spec: &MaterialSpec) -> Material {
+    match spec {
+        MaterialSpec::Isotropic { e, nu, rho } => Material::isotropic(*e, *nu, *rho),
+        MaterialSpec::Orthotropic { e, nu, g, rho } => Material { e: *e, nu: *nu, g: *g, rho: *rho },
+    }
+}
+
+fn component(c: &Option<String>) -> usize {
+    match c.as_deref() {
+        Some("y") => 1,
+        Some("z") => 2,
+        _ => 0,
+    }
+}
+
+impl Model {
+    /// Builds the model from a scene (validated first).
+    pub fn new(scene: &Scene) -> Result<Model, ModelError> {
+        scene.validate()?;
+        let (mesh, node_ids) = build_mesh(&scene.mesh)?;
+        let section = build_section(scene)?;
+        let elements = build_elements(scene, &mesh, &section)?;
+        let mut node_sets = BTreeMap::new();
+        for (name, spec) in &scene.node_sets {
+            node_sets.insert(name.clone(), resolve_set(&mesh, node_ids.as_ref(), name, spec)?);
+        }
+        let mut inputs = InputTable::default();
+        let map = build_dof_map(scene, &mesh, &node_sets, &mut inputs)?;
+        let loads = build_loads(scene, &mesh, &node_sets, &mut inputs)?;
+        let mut point_mass = vec![0.0; mesh.num_nodes()];
+        for m in &scene.point_masses {
+            for &n in &node_sets[&m.set] {
+                point_mass[n] += m.mass;
+            }
+        }
+        let springs = build_springs(scene, &mesh, &node_sets);
+        let outputs = build_outputs(scene, &node_sets, &map.constraints)?;
+        let analysis = Analysis::from(&scene.analysis);
+        if matches!(analysis, Analysis::Static(_)) {
+            check_held(&mesh, &map.dofs, &springs)?;
+        }
+        let total_mass = elements.iter().map(|e| e.mass).sum::<f64>() + point_mass.iter().sum::<f64>();
+        Ok(Model {
+            mesh,
+            section,
+            elements,
+            dofs: map.dofs,
+            free: map.free,
+            constraints: map.constraints,
+            loads,
+            point_mass,
+            springs,
+            gravity: scene.gravity,
+            outputs,
+            inputs: inputs.names,
+            input_kinds: inputs.kinds,
+            analysis,
+            total_mass,
+            threads: scene.threads,
+        })
+    }
+}
+
+/// The plies; every material of the scene is checked for a positive definite stiffness (the
+/// error names the material).
+fn build_section(scene: &Scene) -> Result<Section, SceneError> {
+    let mut materials = BTreeMap::new();
+    for (name, spec) in &scene.materials {
+        let m = material_of(spec);
+        m.validate().map_err(|err| SceneError::new(&format!("materials.{name}"), format!("{err}")))?;
+        materials.insert(name.as_str(), m);
+    }
+    Ok(Section {
+        layers: scene
+            .layers
+            .iter()
+            .map(|l| Layer { material: materials[l.material.as_str()].clone(), thickness: l.thickness, angle: l.angle_deg.to_radians() })
+            .collect(),
+        damping: scene.structural_damping,
+    })
+}
+
+/// The elements' reference data; gradients must start normal to the surface and of unit length.
+fn build_elements(scene: &Scene, mesh: &Mesh, section: &Section) -> Result<Vec<ElementRef>, SceneError> {
+    let quad = Quadrature { in_plane: scene.element.in_plane_points, thickness: scene.element.thickness_points };
+    let remedies = Remedies { ans: scene.element.ans, eas: scene.element.eas };
+    let explicit = matches!(scene.mesh, MeshSpec::Explicit(_));
+    let mut elements = Vec::with_capacity(mesh.elements.len());
+    for e in 0..mesh.elements.len() {
+        let q0 = mesh.element_vectors(e);
+        let elem_path = if explicit {
+            format!("mesh.explicit.elements.{e}")
+        } else {
+            format!("mesh (generated element {e}, nodes {:?})", mesh.elements[e])
+        };
+        let er =
+            ElementRef::new(&q0, section, quad, remedies).map_err(|g| SceneError::new(&elem_path, format!("{g}")))?;
+        check_node_gradients(mesh, e, &q0, &er, explicit)?;
+        elements.push(er);
+    }
+    Ok(elements)
+}
+
+/// The normal check at the nodes of element `e`: D of unit length, within 45 degrees of the
+/// direction X_xi x X_eta.
+fn check_node_gradients(mesh: &Mesh, e: usize, q0: &[V3; 8], er: &ElementRef, explicit: bool) -> Result<(), SceneError> {
+    for k in 0..4 {
+        let a = crate::element::shape::NODE_XI[k];
+        let s = crate::element::shape::coefficient_vectors(a[0], a[1], 0.0, er.thickness);
+        let xx = crate::element::reference::combine(&s[0], q0);
+        let xe = crate::element::reference::combine(&s[1], q0);
+        let n = normalize(&cross(&xx, &xe));
+        let d = q0[2 * k + 1];
+        let dn = norm(&d);
+        let cosang = dot(&n, &d) / dn;
+        if (dn - 1.0).abs() > 1e-3 || cosang < (45f64).to_radians().cos() {
+            let node = mesh.elements[e][k];
+            let node_path = if explicit {
+                format!("mesh.explicit.nodes.{node}.gradient")
+            } else {
+                format!("mesh (generated node {node}) gradient")
+            };
+            return Err(SceneError::new(
+                &node_path,
+                format!(
+                    "gradient {:?} (length {dn:.4}) is {:.2} degrees from the shell normal of element \
+                     {e}: it must be a unit vector within 45 degrees of the element normal",
+                    d,
+                    cosang.clamp(-1.0, 1.0).acos().to_degrees()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The model's inputs (FMU inputs) in the order the scene first names them, each driving one
+/// kind of quantity.
+#[derive(Default)]
+struct InputTable {
+    names: Vec<String>,
+    kinds: Vec<InputKind>,
+}
+
+impl InputTable {
+    /// The index of input `name` (registered on first use); `path` is the scene field.
+    fn index(&mut self, name: &Option<String>, kind: InputKind, path: &str) -> Result<Option<usize>, SceneError> {
+        let Some(n) = name else { return Ok(None) };
+        match self.names.iter().position(|x| x == n) {
+            Some(i) if self.kinds[i] == kind => Ok(Some(i)),
+            Some(i) => Err(SceneError::new(
+                path,
+                format!("input '{n}' already drives a {:?}; an input drives one kind of quantity", self.kinds[i]),
+            )),
+            None => {
+                if n.trim().is_empty() {
+                    return Err(SceneError::new(path, "an empty input name is not allowed"));
+                }
+                self.names.push(n.clone());
+                self.kinds.push(kind);
+                Ok(Some(self.names.len() - 1))
+            }
+        }
+    }
+
+    /// Indices of three optional component inputs.
+    fn index3(&mut self, names: &Option<[Option<String>; 3]>, kind: InputKind, path: &str) -> Result<[Option<usize>; 3], SceneError> {
+        let v = names.clone().unwrap_or([None, None, None]);
+        Ok([self.index(&v[0], kind, path)?, self.index(&v[1], kind, path)?, self.index(&v[2], kind, path)?])
+    }
+}
+
+/// The constraints and the DOF map they make.
+struct DofMap {
+    dofs: Vec<Dof>,
+    free: Vec<usize>,
+    constraints: Vec<Constraint>,
+}
+
+/// The prescribed motion of a `prescribed_motion` constraint (None for `fix`), with its inputs.
+fn motion_of(c: &ConstraintSpec, i: usize, inputs: &mut InputTable) -> Result<Option<Motion>, SceneError> {
+    let ConstraintSpec::PrescribedMotion { translation, rotation_axis, angle, translation_inputs, angle_input, .. } = c
+    else {
+        return Ok(None);
+    };
+    let path = format!("constraints.{i}.prescribed_motion");
+    let translation = match translation {
+        Some(t) => [Profile::from(&t[0]), Profile::from(&t[1]), Profile::from(&t[2])],
+        None => [Profile::ZERO, Profile::ZERO, Profile::ZERO],
+    };
+    Ok(Some(Motion {
+        translation_inputs: inputs.index3(translation_inputs, InputKind::Translation, &format!("{path}.translation_inputs"))?,
+        angle_input: inputs.index(angle_input, InputKind::Angle, &format!("{path}.angle_input"))?,
+        translation,
+        axis: *rotation_axis,
+        angle: angle.as_ref().map(Profile::from).unwrap_or(Profile::ZERO),
+    }))
+}
+
+fn build_dof_map(
+    scene: &Scene,
+    mesh: &Mesh,
+    node_sets: &BTreeMap<String, Vec<usize>>,
+    inputs: &mut InputTable,
+) -> Result<DofMap, SceneError> {
+    let ndof = 6 * mesh.num_nodes();
+    let mut dofs = vec![Dof::Free(0); ndof];
+    let mut constraints = Vec::new();
+    for (i, c) in scene.constraints.iter().enumerate() {
+        let (name, set, sel, center) = match c {
+            ConstraintSpec::Fix { name, set, dofs } => (name, set, *dofs, None),
+            ConstraintSpec::PrescribedMotion { name, set, dofs, center, .. } => (name, set, *dofs, *center),
+        };
+        let motion = motion_of(c, i, inputs)?;
+        let nodes = node_sets[set].clone();
+        let range = match sel {
+            DofSelection::All => 0..6,
+            DofSelection::Position => 0..3,
+            DofSelection::Gradient => 3..6,
+        };
+        let mut cdofs = Vec::new();
+        for &n in &nodes {
+            for d in range.clone() {
+                let g = 6 * n + d;
+                if dofs[g] != Dof::Free(0) {
+                    return Err(SceneError::new(
+                        &format!("constraints.{i}"),
+                        format!("node {n} coordinate {d} is already constrained by another constraint"),
+                    ));
+                }
+                dofs[g] = if motion.is_some() { Dof::Prescribed(constraints.len()) } else { Dof::Fixed };
+                cdofs.push(g);
+            }
+        }
+        let mut centroid = [0.0; 3];
+        for &n in &nodes {
+            centroid = add(&centroid, &mesh.positions[n]);
+        }
+        let centroid = scale(&centroid, 1.0 / nodes.len() as f64);
+        constraints.push(Constraint {
+            name: name.clone().unwrap_or_else(|| set.clone()),
+            nodes,
+            dofs: cdofs,
+            motion,
+            center: center.unwrap_or(centroid),
+        });
+    }
+    let mut free = Vec::new();
+    for (g, d) in dofs.iter_mut().enumerate() {
+        if *d == Dof::Free(0) {
+            *d = Dof::Free(free.len());
+            free.push(g);
+        }
+    }
+    Ok(DofMap { dofs, free, constraints })
+}
+
+fn build_loads(
+    scene: &Scene,
+    mesh: &Mesh,
+    node_sets: &BTreeMap<String, Vec<usize>>,
+    inputs: &mut InputTable,
+) -> Result<Vec<Load>, SceneError> {
+    let mut loads = Vec::new();
+    for (i, l) in scene.loads.iter().enumerate() {
+        loads.push(match l {
+            LoadSpec::NodalForce { set, force, profile, inputs: names } => Load::NodalForce {
+                nodes: node_sets[set].clone(),
+                force: *force,
+                profile: profile.into(),
+                inputs: inputs.index3(names, InputKind::Force, &format!("loads.{i}.nodal_force.inputs"))?,
+            },
+            LoadSpec::NodalMoment { set, moment, profile, inputs: names } => Load::NodalMoment {
+                nodes: node_sets[set].clone(),
+                moment: *moment,
+                profile: profile.into(),
+                inputs: inputs.index3(names, InputKind::Moment, &format!("loads.{i}.nodal_moment.inputs"))?,
+            },
+            LoadSpec::EdgeLoad { set, force_per_length, profile } => {
+                let forces = edge_forces(mesh, &node_sets[set], force_per_length);
+                if forces.is_empty() {
+                    return Err(SceneError::new(
+                        &format!("loads.{i}.edge_load.set"),
+                        format!("node set '{set}' contains no boundary edge (both end nodes in the set)"),
+                    ));
+                }
+                Load::Nodal { forces, profile: profile.into() }
+            }
+            LoadSpec::Pressure { pressure, elements, profile } => {
+                let list = match elements {
+                    Some(v) => {
+                        if let Some(k) = v.iter().position(|&e| e >= mesh.elements.len()) {
+                            return Err(SceneError::new(
+                                &format!("loads.{i}.pressure.elements.{k}"),
+                                format!("element {} does not exist (the mesh has {})", v[k], mesh.elements.len()),
+                            ));
+                        }
+                        v.clone()
+                    }
+                    None => (0..mesh.elements.len()).collect(),
+                };
+                Load::Pressure { elements: list, pressure: *pressure, profile: profile.into() }
+            }
+        });
+    }
+    Ok(loads)
+}
+
+/// Consistent nodal forces of a uniform line load (N/m) on the boundary edges (edges of one
+/// element) whose two end nodes are in `members` (sorted).
+fn edge_forces(mesh: &Mesh, members: &[usize], force_per_length: &V3) -> Vec<(usize, V3)> {
+    let mut edge_count: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+    for el in &mesh.elements {
+        for k in 0..4 {
+            let (a, b) = (el[k], el[(k + 1) % 4]);
+            *edge_count.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let mut forces: BTreeMap<usize, V3> = BTreeMap::new();
+    for (&(a, b), &cnt) in &edge_count {
+        if cnt == 1 && members.binary_search(&a).is_ok() && members.binary_search(&b).is_ok() {
+            let len = norm(&sub(&mesh.positions[a], &mesh.positions[b]));
+            let f = scale(force_per_length, 0.5 * len);
+            for n in [a, b] {
+                let e = forces.entry(n).or_insert([0.0; 3]);
+                *e = add(e, &f);
+            }
+        }
+    }
+    forces.into_iter().collect()
+}
+
+fn build_springs(scene: &Scene, mesh: &Mesh, node_sets: &BTreeMap<String, Vec<usize>>) -> Vec<Spring> {
+    let mut springs = Vec::new();
+    for s in &scene.springs {
+        for &n in &node_sets[&s.set] {
+            springs.push(Spring { node: n, k: s.stiffness, c: s.damping, anchor: s.anchor.unwrap_or(mesh.positions[n]) });
+        }
+    }
+    springs
+}
+
+fn build_outputs(
+    scene: &Scene,
+    node_sets: &BTreeMap<String, Vec<usize>>,
+    constraints: &[Constraint],
+) -> Result<Vec<Output>, SceneError> {
+    let mut outputs = Vec::new();
+    for (i, o) in scene.outputs.iter().enumerate() {
+        let quantity = Quantity::from(o.quantity);
+        // validation has checked that node outputs name a set and reactions a constraint
+        let target = match quantity {
+            Quantity::Position | Quantity::Displacement | Quantity::Velocity | Quantity::Gradient => {
+                let set = o.set.as_deref().unwrap_or_default();
+                let nodes = node_sets.get(set).map(Vec::as_slice).unwrap_or_default();
+                if nodes.len() != 1 {
+                    return Err(SceneError::new(
+                        &format!("outputs.{i}.set"),
+                        format!("node set '{set}' holds {} nodes: a node output needs exactly one", nodes.len()),
+                    ));
+                }
+                nodes[0]
+            }
+            Quantity::ReactionForce | Quantity::ReactionMoment => {
+                let c = o.constraint.as_deref().unwrap_or_default();
+                constraints.iter().position(|k| k.name == c).ok_or_else(|| {
+                    SceneError::new(&format!("outputs.{i}.constraint"), format!("no constraint is named '{c}'"))
+                })?
+            }
+            Quantity::KineticEnergy | Quantity::StrainEnergy => 0,
+        };
+        outputs.push(Output { name: o.name.clone(), quantity, target, component: component(&o.component) });
+    }
+    Ok(outputs)
+}

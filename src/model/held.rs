@@ -1,0 +1,132 @@
+//! The rigid-body check of static analyses: every connected part of the mesh must be held
+//! against all six rigid-body motions, or the tangent is singular.
+
+use super::{Dof, Spring};
+use crate::math::*;
+use crate::mesh::Mesh;
+use crate::scene::SceneError;
+use std::collections::BTreeMap;
+
+/// A static analysis needs every connected part of the mesh held against all six rigid-body
+/// motions, or its tangent is singular. For each part, the six infinitesimal rigid motions of
+/// the reference configuration (translations; rotations about the part's centroid, scaled by its
+/// size, moving positions by w x (X - c) and gradients by w x D) are restricted to the held
+/// coordinates (fixed or prescribed, and springs with positive stiffness); a motion that none of
+/// them sees is an eigenvector of the 6x6 Gram matrix with a zero eigenvalue. The error says
+/// which motion is free.
+pub(super) fn check_held(mesh: &Mesh, dofs: &[Dof], springs: &[Spring]) -> Result<(), SceneError> {
+    let nn = mesh.num_nodes();
+    // connected parts (union-find over the elements)
+    let mut parent: Vec<usize> = (0..nn).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for e in &mesh.elements {
+        for k in 1..4 {
+            let (a, b) = (root(&mut parent, e[0]), root(&mut parent, e[k]));
+            parent[a] = b;
+        }
+    }
+    let mut parts: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for n in 0..nn {
+        let r = root(&mut parent, n);
+        parts.entry(r).or_default().push(n);
+    }
+    let mut spring_k = vec![[0.0f64; 3]; nn];
+    for s in springs {
+        for d in 0..3 {
+            spring_k[s.node][d] += s.k[d];
+        }
+    }
+    for nodes in parts.values() {
+        let mut c = [0.0; 3];
+        for &n in nodes {
+            c = add(&c, &mesh.positions[n]);
+        }
+        let c = scale(&c, 1.0 / nodes.len() as f64);
+        let size = nodes.iter().map(|&n| norm(&sub(&mesh.positions[n], &c))).fold(0.0, f64::max).max(1e-300);
+        let mut g = nalgebra::Matrix6::<f64>::zeros();
+        let mut add_row = |m: &[f64; 6]| {
+            for i in 0..6 {
+                for j in 0..6 {
+                    g[(i, j)] += m[i] * m[j];
+                }
+            }
+        };
+        for &n in nodes {
+            let x = scale(&sub(&mesh.positions[n], &c), 1.0 / size);
+            let dvec = mesh.gradients[n];
+            for d in 0..6 {
+                let held =
+                    matches!(dofs[6 * n + d], Dof::Fixed | Dof::Prescribed(_)) || (d < 3 && spring_k[n][d] > 0.0);
+                if !held {
+                    continue;
+                }
+                // row: coordinate (n, d) under each of the six unit motions
+                let mut m = [0.0; 6];
+                for w in 0..3 {
+                    let mut axis = [0.0; 3];
+                    axis[w] = 1.0;
+                    if d < 3 {
+                        m[w] = if w == d { 1.0 } else { 0.0 };
+                        m[3 + w] = cross(&axis, &x)[d];
+                    } else {
+                        m[3 + w] = cross(&axis, &dvec)[d - 3];
+                    }
+                }
+                add_row(&m);
+            }
+        }
+        let eig = nalgebra::SymmetricEigen::new(g);
+        let (mut kmin, mut kmax) = (0, 0);
+        for k in 0..6 {
+            if eig.eigenvalues[k] < eig.eigenvalues[kmin] {
+                kmin = k;
+            }
+            if eig.eigenvalues[k] > eig.eigenvalues[kmax] {
+                kmax = k;
+            }
+        }
+        let (lmin, lmax) = (eig.eigenvalues[kmin], eig.eigenvalues[kmax]);
+        if lmax > 0.0 && lmin > 1e-9 * lmax {
+            continue;
+        }
+        let v = eig.eigenvectors.column(kmin);
+        let t = [v[0], v[1], v[2]];
+        let w = [v[3] / size, v[4] / size, v[5] / size];
+        let fmt = |a: &[f64; 3]| {
+            let n = norm(a);
+            let u = scale(a, 1.0 / n);
+            let r = |x: f64| if x.abs() < 5e-7 { 0.0 } else { (x * 1e6).round() / 1e6 };
+            format!("[{}, {}, {}]", r(u[0]), r(u[1]), r(u[2]))
+        };
+        let motion = if norm(&w) * size < 1e-6 {
+            format!("the translation along {}", fmt(&t))
+        } else {
+            // velocity t + w x (X - c) = w x (X - p) with p = c + (w x t) / |w|^2 (plus a slide
+            // along the axis)
+            let p = add(&c, &scale(&cross(&w, &t), 1.0 / dot(&w, &w)));
+            let r = |x: f64| (x * 1e6).round() / 1e6 + 0.0;
+            format!("the rotation about the axis {} through [{}, {}, {}] m", fmt(&w), r(p[0]), r(p[1]), r(p[2]))
+        };
+        let part = if parts.len() > 1 {
+            format!(" of the mesh part with nodes {}..{} ({} nodes)", nodes[0], nodes[nodes.len() - 1], nodes.len())
+        } else {
+            String::new()
+        };
+        return Err(SceneError::new(
+            "constraints",
+            format!(
+                "the static analysis leaves a rigid-body motion free: {motion}{part} is held by no constraint or \
+                 spring, so the stiffness is singular; fix more nodes or coordinates, add springs, or run a \
+                 dynamic analysis"
+            ),
+        ));
+    }
+    Ok(())
+}
+

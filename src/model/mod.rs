@@ -1,0 +1,195 @@
+//! The model: everything the solver needs, built once from a validated scene — reference
+//! element data, the DOF map (free / fixed / prescribed), loads, constraints, outputs and the
+//! analysis settings — in solver-side types ([`settings`], [`Profile`]). The scene's serde types
+//! stop at [`build`].
+
+mod build;
+mod held;
+mod profile;
+pub mod settings;
+
+pub use profile::Profile;
+pub use settings::{Analysis, DynamicSettings, HhtSettings, Quantity, StaticSettings};
+
+use crate::element::ElementRef;
+use crate::math::*;
+use crate::mesh::Mesh;
+use crate::scene::SceneError;
+use crate::section::Section;
+
+/// Errors building a model from a scene.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ModelError {
+    Scene(SceneError),
+}
+
+impl std::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ModelError::Scene(e) => write!(f, "{e}"),
+        }
+    }
+}
+impl std::error::Error for ModelError {}
+impl From<SceneError> for ModelError {
+    fn from(e: SceneError) -> Self {
+        ModelError::Scene(e)
+    }
+}
+
+/// What a global coordinate is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dof {
+    /// An unknown, with its index in the reduced system.
+    Free(usize),
+    /// Held at its reference value.
+    Fixed,
+    /// Moved by prescribed motion number `k`.
+    Prescribed(usize),
+}
+
+/// A constraint on a node set.
+#[derive(Clone, Debug)]
+pub struct Constraint {
+    pub name: String,
+    pub nodes: Vec<usize>,
+    /// Global coordinates it holds.
+    pub dofs: Vec<usize>,
+    pub motion: Option<Motion>,
+    /// Reference point for reaction moments (m).
+    pub center: V3,
+}
+
+/// A prescribed rigid motion: x = c + p(t) + R(t)(X - c), D = R(t) D0.
+#[derive(Clone, Debug)]
+pub struct Motion {
+    pub translation: [Profile; 3],
+    pub axis: V3,
+    pub angle: Profile,
+    /// Inputs added to the translation (m) and to the angle (rad).
+    pub translation_inputs: [Option<usize>; 3],
+    pub angle_input: Option<usize>,
+}
+
+/// What an input drives (sets its unit in the FMU).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputKind {
+    /// N
+    Force,
+    /// N m
+    Moment,
+    /// m
+    Translation,
+    /// rad
+    Angle,
+}
+
+/// A load.
+#[derive(Clone, Debug)]
+pub enum Load {
+    /// Force (N) on the position of each node.
+    NodalForce { nodes: Vec<usize>, force: V3, profile: Profile, inputs: [Option<usize>; 3] },
+    /// Couple (N m) on each node, acting on its gradient: f_D = (M x D)/|D|^2.
+    NodalMoment { nodes: Vec<usize>, moment: V3, profile: Profile, inputs: [Option<usize>; 3] },
+    /// Dead nodal forces (N) from an edge line load.
+    Nodal { forces: Vec<(usize, V3)>, profile: Profile },
+    /// Follower pressure (Pa) on elements.
+    Pressure { elements: Vec<usize>, pressure: f64, profile: Profile },
+}
+
+/// A spring/damper from a node's position to a ground point.
+#[derive(Clone, Debug)]
+pub struct Spring {
+    pub node: usize,
+    pub k: V3,
+    pub c: V3,
+    pub anchor: V3,
+}
+
+/// A named output.
+#[derive(Clone, Debug)]
+pub struct Output {
+    pub name: String,
+    pub quantity: Quantity,
+    /// Node (node quantities) or constraint index (reactions).
+    pub target: usize,
+    pub component: usize,
+}
+
+/// A model built from a scene.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub mesh: Mesh,
+    pub section: Section,
+    pub elements: Vec<ElementRef>,
+    pub dofs: Vec<Dof>,
+    /// Global index of each free coordinate.
+    pub free: Vec<usize>,
+    pub constraints: Vec<Constraint>,
+    pub loads: Vec<Load>,
+    /// Extra lumped mass on each node's position (kg).
+    pub point_mass: Vec<f64>,
+    pub springs: Vec<Spring>,
+    pub gravity: V3,
+    pub outputs: Vec<Output>,
+    /// FMU input names (their values live in the simulation state).
+    pub inputs: Vec<String>,
+    /// What each input drives.
+    pub input_kinds: Vec<InputKind>,
+    pub analysis: Analysis,
+    /// Total mass (kg), elements and point masses (checked by the tests).
+    #[cfg_attr(not(feature = "internals"), allow(dead_code))]
+    pub total_mass: f64,
+    /// Threads for element evaluation.
+    pub threads: usize,
+}
+
+impl Model {
+    /// Number of coordinates, 6 per node (free and constrained).
+    pub fn ndof(&self) -> usize {
+        self.dofs.len()
+    }
+
+    /// Global coordinate vector of the reference configuration.
+    pub fn reference_state(&self) -> Vec<f64> {
+        let mut x = vec![0.0; self.ndof()];
+        for n in 0..self.mesh.num_nodes() {
+            x[6 * n..6 * n + 3].copy_from_slice(&self.mesh.positions[n]);
+            x[6 * n + 3..6 * n + 6].copy_from_slice(&self.mesh.gradients[n]);
+        }
+        x
+    }
+
+    /// Translation (m) and angle (rad) of prescribed motion `k` at time `t` with input values
+    /// `inputs`.
+    pub fn motion_at(&self, k: usize, t: f64, inputs: &[f64]) -> Option<(V3, f64)> {
+        let m = self.constraints[k].motion.as_ref()?;
+        let mut p = [m.translation[0].value(t), m.translation[1].value(t), m.translation[2].value(t)];
+        for d in 0..3 {
+            if let Some(i) = m.translation_inputs[d] {
+                p[d] += inputs[i];
+            }
+        }
+        let angle = m.angle.value(t) + m.angle_input.map(|i| inputs[i]).unwrap_or(0.0);
+        Some((p, angle))
+    }
+
+    /// Prescribed values of the coordinates of constraint `k` at time `t` (written into `x`).
+    pub fn apply_motion(&self, k: usize, t: f64, inputs: &[f64], x: &mut [f64]) {
+        let c = &self.constraints[k];
+        let Some((p, angle)) = self.motion_at(k, t, inputs) else { return };
+        let m = c.motion.as_ref().unwrap();
+        let rot = rotation_axis_angle(&m.axis, angle);
+        for &g in &c.dofs {
+            let n = g / 6;
+            let d = g % 6;
+            let val = if d < 3 {
+                let arm = sub(&self.mesh.positions[n], &c.center);
+                add(&add(&c.center, &p), &matvec(&rot, &arm))[d]
+            } else {
+                matvec(&rot, &self.mesh.gradients[n])[d - 3]
+            };
+            x[g] = val;
+        }
+    }
+}

@@ -1,0 +1,165 @@
+//! Solver-side settings and output kinds: what the analyses read. The scene's serde types are
+//! mapped onto these when the model is built, so that a change of the file format stops here.
+
+use crate::scene;
+
+/// What a named output measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Node position (m).
+    Position,
+    /// Node displacement from the reference position (m).
+    Displacement,
+    /// Node velocity (m/s).
+    Velocity,
+    /// Node gradient D (1).
+    Gradient,
+    /// Sum of the reaction forces of a constraint's nodes (N).
+    ReactionForce,
+    /// Reaction moment of a constraint about its (moving) centre (N m).
+    ReactionMoment,
+    /// Kinetic energy of the whole model (J).
+    KineticEnergy,
+    /// Elastic strain energy of the whole model (J).
+    StrainEnergy,
+}
+
+/// How often the Newton matrix is rebuilt and factorized in a time step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JacobianPolicy {
+    /// Full Newton: every iteration.
+    EveryIteration,
+    /// Modified Newton: at the first iteration of each step (Chrono's HHT).
+    OncePerStep,
+    /// Modified Newton across steps: kept until the step size changes, a step needs more than
+    /// `reuse_iterations` iterations, or Newton fails with it.
+    Reuse,
+}
+
+/// The initial acceleration of a dynamic analysis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InitialAcceleration {
+    /// a0 = 0 (Chrono).
+    Zero,
+    /// a0 from M a0 = f_ext(0) - f_int(x0, v0), prescribed accelerations taken as zero.
+    Consistent,
+}
+
+/// Which tangent the Newton matrix uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TangentKind {
+    /// The exact derivative (unsymmetric with damping or follower loads: LU).
+    Exact,
+    /// Its symmetric part (Cholesky).
+    Symmetric,
+}
+
+/// HHT-alpha settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HhtSettings {
+    /// alpha in [-1/3, 0].
+    pub alpha: f64,
+    /// Relative tolerance of the acceleration correction (WRMS test).
+    pub reltol: f64,
+    /// Absolute tolerance: on the residual norm (N) and on acceleration corrections (m/s^2).
+    pub abstol: f64,
+    pub max_iterations: usize,
+    pub jacobian: JacobianPolicy,
+    pub initial_acceleration: InitialAcceleration,
+    pub tangent: TangentKind,
+    /// Smallest step the cut-back may reach (s).
+    pub min_step: f64,
+    /// With [`JacobianPolicy::Reuse`]: refresh the matrix after a step that took more iterations.
+    pub reuse_iterations: usize,
+}
+
+/// A dynamic analysis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynamicSettings {
+    /// End time (s) of a whole run.
+    pub t_end: f64,
+    /// Internal step size (s).
+    pub dt: f64,
+    /// Time between output rows (s); None: every step.
+    pub output_interval: Option<f64>,
+    pub integrator: HhtSettings,
+}
+
+/// A load-stepped static analysis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StaticSettings {
+    /// Number of equal load increments (cut back on failure).
+    pub load_steps: usize,
+    pub max_iterations: usize,
+    /// Relative residual tolerance: |R| <= tolerance (|f_ext| + |f_int|).
+    pub tolerance: f64,
+    /// Smallest load increment the cut-back may reach.
+    pub min_increment: f64,
+}
+
+/// The analysis a model is built for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Analysis {
+    Dynamic(DynamicSettings),
+    Static(StaticSettings),
+}
+
+impl From<scene::Quantity> for Quantity {
+    fn from(q: scene::Quantity) -> Self {
+        match q {
+            scene::Quantity::Position => Quantity::Position,
+            scene::Quantity::Displacement => Quantity::Displacement,
+            scene::Quantity::Velocity => Quantity::Velocity,
+            scene::Quantity::Gradient => Quantity::Gradient,
+            scene::Quantity::ReactionForce => Quantity::ReactionForce,
+            scene::Quantity::ReactionMoment => Quantity::ReactionMoment,
+            scene::Quantity::KineticEnergy => Quantity::KineticEnergy,
+            scene::Quantity::StrainEnergy => Quantity::StrainEnergy,
+        }
+    }
+}
+
+impl From<&scene::IntegratorSpec> for HhtSettings {
+    fn from(s: &scene::IntegratorSpec) -> Self {
+        HhtSettings {
+            alpha: s.alpha,
+            reltol: s.reltol,
+            abstol: s.abstol,
+            max_iterations: s.max_iterations,
+            jacobian: match s.jacobian {
+                scene::JacobianUpdate::EveryIteration => JacobianPolicy::EveryIteration,
+                scene::JacobianUpdate::OncePerStep => JacobianPolicy::OncePerStep,
+                scene::JacobianUpdate::Reuse => JacobianPolicy::Reuse,
+            },
+            initial_acceleration: match s.initial_acceleration {
+                scene::InitialAcceleration::Zero => InitialAcceleration::Zero,
+                scene::InitialAcceleration::Consistent => InitialAcceleration::Consistent,
+            },
+            tangent: match s.tangent {
+                scene::TangentKind::Exact => TangentKind::Exact,
+                scene::TangentKind::Symmetric => TangentKind::Symmetric,
+            },
+            min_step: s.min_step,
+            reuse_iterations: s.reuse_iterations,
+        }
+    }
+}
+
+impl From<&scene::AnalysisSpec> for Analysis {
+    fn from(a: &scene::AnalysisSpec) -> Self {
+        match a {
+            scene::AnalysisSpec::Dynamic(d) => Analysis::Dynamic(DynamicSettings {
+                t_end: d.t_end,
+                dt: d.dt,
+                output_interval: d.output_interval,
+                integrator: HhtSettings::from(&d.integrator),
+            }),
+            scene::AnalysisSpec::Static(s) => Analysis::Static(StaticSettings {
+                load_steps: s.load_steps,
+                max_iterations: s.max_iterations,
+                tolerance: s.tolerance,
+                min_increment: s.min_increment,
+            }),
+        }
+    }
+}
