@@ -369,19 +369,174 @@ fn kinv_times<const F: bool>(kinv: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -
     x
 }
 
+/// The compatible parts of the force at one point, f_j += sum_c S_c d(eps_c)/dq_j (`sw`: the
+/// weighted stresses; with ANS the thickness and transverse shear parts are added per element).
 #[inline(always)]
-fn evaluate_impl<const F: bool, const W: usize>(
-    er: &ElementRef,
-    req: &EvalRequest,
-    ws: &mut Workspace,
-    alpha: &mut [[f64; 5]],
-    out: &mut ElementOutput,
-) -> Result<(), KernelError> {
-    let EvalRequest { q, qd, ck, cd, want_tangent: want_h } = *req;
-    let ad = er.damping;
-    let damped = ad != 0.0;
-    let ans = er.remedies.ans;
-    let eas = er.remedies.eas;
+fn compatible_force(f: &mut [f64; 24], pt: &PointRef, sw: &[f64; 6], r: &[V3; 3], ans: bool) {
+    let s = &pt.s;
+    for j in 0..8 {
+        let (ax, ae, az) = (s[0][j], s[1][j], s[2][j]);
+        let mut cx = sw[0] * ax + sw[2] * ae;
+        let mut ce = sw[1] * ae + sw[2] * ax;
+        let mut cz = 0.0;
+        if !ans {
+            cx += sw[4] * az;
+            ce += sw[5] * az;
+            cz = sw[3] * az + sw[4] * ax + sw[5] * ae;
+        }
+        for d in 0..3 {
+            f[3 * j + d] += cx * r[0][d] + ce * r[1][d] + cz * r[2][d];
+        }
+    }
+}
+
+/// ANS stress resultants for the force, summed over the points: corners (thickness) and shear
+/// sampling points.
+#[derive(Default)]
+struct AnsResultants {
+    fz: [f64; 4],
+    fans: [f64; 4],
+}
+
+impl AnsResultants {
+    #[inline(always)]
+    fn add(&mut self, sw: &[f64; 6], pt: &PointRef) {
+        for k in 0..4 {
+            self.fz[k] += sw[3] * pt.sv[k];
+        }
+        self.fans[0] += sw[4] * pt.aw[0];
+        self.fans[1] += sw[4] * pt.aw[1];
+        self.fans[2] += sw[5] * pt.aw[2];
+        self.fans[3] += sw[5] * pt.aw[3];
+    }
+
+    /// The ANS parts of the force, once per element: the ANS rows weighted by the resultants.
+    #[inline(always)]
+    fn add_force(&self, f: &mut [f64; 24], rq: &AnsRows) {
+        let (fz, fans) = (&self.fz, &self.fans);
+        for k in 0..4 {
+            for d in 0..3 {
+                f[3 * (2 * k + 1) + d] += fz[k] * rq.t[k][d];
+            }
+        }
+        for col in 0..24 {
+            f[col] += fans[0] * rq.e[0][col] + fans[1] * rq.e[1][col] + fans[2] * rq.e[2][col] + fans[3] * rq.e[3][col];
+        }
+    }
+}
+
+/// The geometric (stress) stiffness, accumulated on the 8x8 scalar pattern (the same for the
+/// three components) and in ANS resultants.
+#[derive(Default)]
+struct Geometric {
+    k8: [[f64; 8]; 8],
+    kz: [f64; 4],
+    kans: [f64; 4],
+}
+
+impl Geometric {
+    /// The compatible parts sum_c S_c A_c at one point as rank-one terms s_m (sum_n S_mn s_n)^T
+    /// (`t`: the stresses times the point weight and ck).
+    #[inline(always)]
+    fn add<const F: bool>(&mut self, t: &[f64; 6], pt: &PointRef, ans: bool) {
+        let s = &pt.s;
+        if ans {
+            let v: [[f64; 8]; 2] = [
+                std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j]),
+                std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j]),
+            ];
+            add_outer::<F, _>(&mut self.k8, &[s[0], s[1]], &v);
+            for k in 0..4 {
+                self.kz[k] += t[3] * pt.sv[k];
+            }
+            self.kans[0] += t[4] * pt.aw[0];
+            self.kans[1] += t[4] * pt.aw[1];
+            self.kans[2] += t[5] * pt.aw[2];
+            self.kans[3] += t[5] * pt.aw[3];
+        } else {
+            let v: [[f64; 8]; 3] = [
+                std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j] + t[4] * s[2][j]),
+                std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j] + t[5] * s[2][j]),
+                std::array::from_fn(|j| t[3] * s[2][j] + t[4] * s[0][j] + t[5] * s[1][j]),
+            ];
+            add_outer::<F, _>(&mut self.k8, s, &v);
+        }
+    }
+
+    /// Adds the ANS parts and spreads the 8x8 pattern over the 24x24 tangent `h`.
+    #[inline(always)]
+    fn finish(&mut self, h: &mut [[f64; 24]; 24], er: &ElementRef, ans: bool) {
+        let k8 = &mut self.k8;
+        if ans {
+            let a = &er.ans_s;
+            let c = er.thickness;
+            for k in 0..4 {
+                k8[2 * k + 1][2 * k + 1] += self.kz[k] * 0.25 * c * c;
+            }
+            add_sym_outer(k8, &a[0][0], &a[0][2], self.kans[0]);
+            add_sym_outer(k8, &a[1][0], &a[1][2], self.kans[1]);
+            add_sym_outer(k8, &a[2][1], &a[2][2], self.kans[2]);
+            add_sym_outer(k8, &a[3][1], &a[3][2], self.kans[3]);
+        }
+        for i in 0..8 {
+            for j in 0..8 {
+                let v = k8[i][j];
+                for d in 0..3 {
+                    h[3 * i + d][3 * j + d] += v;
+                }
+            }
+        }
+    }
+}
+
+/// Strain rates d(eps)/dt = B(q) qd at one point, written out, with the rates of the mid-surface
+/// derivatives; with ANS, the thickness and shear rates interpolated from the per-element
+/// samples (`rate_z`, `rate_s`).
+#[inline(always)]
+fn strain_rate(pt: &PointRef, r: &[V3; 3], qd: &[V3; 8], ans: Option<(&[f64; 4], &[f64; 4])>) -> ([V3; 3], [f64; 6]) {
+    let rd = [combine(&pt.s[0], qd), combine(&pt.s[1], qd), combine(&pt.s[2], qd)];
+    let mut rate = [
+        dot(&r[0], &rd[0]),
+        dot(&r[1], &rd[1]),
+        dot(&r[0], &rd[1]) + dot(&rd[0], &r[1]),
+        dot(&r[2], &rd[2]),
+        dot(&r[0], &rd[2]) + dot(&rd[0], &r[2]),
+        dot(&r[1], &rd[2]) + dot(&rd[1], &r[2]),
+    ];
+    if let Some((rate_z, rate_s)) = ans {
+        let (sv, aw) = (&pt.sv, &pt.aw);
+        rate[3] = sv[0] * rate_z[0] + sv[1] * rate_z[1] + sv[2] * rate_z[2] + sv[3] * rate_z[3];
+        rate[4] = aw[0] * rate_s[0] + aw[1] * rate_s[1];
+        rate[5] = aw[2] * rate_s[2] + aw[3] * rate_s[3];
+    }
+    (rd, rate)
+}
+
+/// What an evaluation computes once per element before the quadrature loop.
+struct ElementData {
+    /// Nodal displacements q - q0.
+    u: [V3; 8],
+    /// ANS strain samples and the ANS rows of B(q) (with ANS).
+    samples: Option<AnsSamples>,
+    rows_q: Option<AnsRows>,
+    /// ANS strain rates at the thickness and shear samples (damped, with ANS).
+    rate_z: [f64; 4],
+    rate_s: [f64; 4],
+    /// ANS rows of B(qbar) for the damped tangent.
+    rows_bar: Option<AnsRows>,
+    /// Weight of the symmetric material part B^T C B: stiffness plus the damping-rate part.
+    fsym: f64,
+    /// Weight of the velocities in qbar.
+    kd: f64,
+}
+
+impl ElementData {
+    #[inline(always)]
+    fn new(er: &ElementRef, req: &EvalRequest) -> ElementData {
+        let EvalRequest { q, qd, ck, cd, want_tangent: want_h } = *req;
+        let ad = er.damping;
+        let damped = ad != 0.0;
+        let ans = er.remedies.ans;
     let mut u = [[0.0; 3]; 8];
     for j in 0..8 {
         u[j] = sub(&q[j], &er.q0[j]);
@@ -426,6 +581,24 @@ fn evaluate_impl<const F: bool, const W: usize>(
     } else {
         None
     };
+        ElementData { u, samples, rows_q, rate_z, rate_s, rows_bar, fsym, kd }
+    }
+}
+
+#[inline(always)]
+fn evaluate_impl<const F: bool, const W: usize>(
+    er: &ElementRef,
+    req: &EvalRequest,
+    ws: &mut Workspace,
+    alpha: &mut [[f64; 5]],
+    out: &mut ElementOutput,
+) -> Result<(), KernelError> {
+    let EvalRequest { qd, ck, want_tangent: want_h, .. } = *req;
+    let ad = er.damping;
+    let damped = ad != 0.0;
+    let ans = er.remedies.ans;
+    let eas = er.remedies.eas;
+    let ElementData { u, samples, rows_q, rate_z, rate_s, rows_bar, fsym, kd } = ElementData::new(er, req);
     // symmetric (upper chunks + mirror) unless the velocity term makes it non-symmetric
     let sym = !damped;
 
@@ -442,12 +615,8 @@ fn evaluate_impl<const F: bool, const W: usize>(
         ws.want_energy = we;
     }
     let want_energy = ws.want_energy;
-    let mut k8 = [[0.0; 8]; 8];
-    let mut kz = [0.0; 4];
-    let mut kans = [0.0; 4];
-    // ANS stress resultants for the force: corners (thickness) and shear sampling points
-    let mut fz = [0.0; 4];
-    let mut fans = [0.0; 4];
+    let mut geo = Geometric::default();
+    let mut ansf = AnsResultants::default();
     let mut b = [[0.0; 24]; 6];
     let mut bbar = [[0.0; 24]; 6];
     let mut cb = [[0.0; 24]; 6];
@@ -466,22 +635,8 @@ fn evaluate_impl<const F: bool, const W: usize>(
             let mut eff = eps;
             let mut rd = [[0.0; 3]; 3];
             if damped {
-                // strain rates d(eps)/dt = B(q) qd, written out
-                rd = [combine(&pt.s[0], qd), combine(&pt.s[1], qd), combine(&pt.s[2], qd)];
-                let mut rate = [
-                    dot(&r[0], &rd[0]),
-                    dot(&r[1], &rd[1]),
-                    dot(&r[0], &rd[1]) + dot(&rd[0], &r[1]),
-                    dot(&r[2], &rd[2]),
-                    dot(&r[0], &rd[2]) + dot(&rd[0], &r[2]),
-                    dot(&r[1], &rd[2]) + dot(&rd[1], &r[2]),
-                ];
-                if ans {
-                    let (sv, aw) = (&pt.sv, &pt.aw);
-                    rate[3] = sv[0] * rate_z[0] + sv[1] * rate_z[1] + sv[2] * rate_z[2] + sv[3] * rate_z[3];
-                    rate[4] = aw[0] * rate_s[0] + aw[1] * rate_s[1];
-                    rate[5] = aw[2] * rate_s[2] + aw[3] * rate_s[3];
-                }
+                let rate;
+                (rd, rate) = strain_rate(pt, &r, qd, ans.then_some((&rate_z, &rate_s)));
                 for k in 0..6 {
                     eff[k] += ad * rate[k];
                 }
@@ -556,32 +711,9 @@ fn evaluate_impl<const F: bool, const W: usize>(
             let w = pt.w;
             let r = &ws.r[gi];
             let sw = [st[0] * w, st[1] * w, st[2] * w, st[3] * w, st[4] * w, st[5] * w];
-            // f_j = sum_c S_c d(eps_c)/dq_j, the compatible parts per point
-            {
-                let s = &pt.s;
-                for j in 0..8 {
-                    let (ax, ae, az) = (s[0][j], s[1][j], s[2][j]);
-                    let mut cx = sw[0] * ax + sw[2] * ae;
-                    let mut ce = sw[1] * ae + sw[2] * ax;
-                    let mut cz = 0.0;
-                    if !ans {
-                        cx += sw[4] * az;
-                        ce += sw[5] * az;
-                        cz = sw[3] * az + sw[4] * ax + sw[5] * ae;
-                    }
-                    for d in 0..3 {
-                        out.f[3 * j + d] += cx * r[0][d] + ce * r[1][d] + cz * r[2][d];
-                    }
-                }
-            }
+            compatible_force(&mut out.f, pt, &sw, r, ans);
             if ans {
-                for k in 0..4 {
-                    fz[k] += sw[3] * pt.sv[k];
-                }
-                fans[0] += sw[4] * pt.aw[0];
-                fans[1] += sw[4] * pt.aw[1];
-                fans[2] += sw[5] * pt.aw[2];
-                fans[3] += sw[5] * pt.aw[3];
+                ansf.add(&sw, pt);
             }
             if want_energy {
                 let mut e = 0.0;
@@ -598,67 +730,17 @@ fn evaluate_impl<const F: bool, const W: usize>(
                 out.energy += 0.5 * w * e;
             }
             if want_h {
-                // compatible parts sum_c S_c A_c as rank-one terms s_m (sum_n S_mn s_n)^T
                 let w = pt.w * ck;
-                let s = &pt.s;
                 let t: [f64; 6] = std::array::from_fn(|a| w * st[a]);
-                if ans {
-                    let v: [[f64; 8]; 2] = [
-                        std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j]),
-                        std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j]),
-                    ];
-                    add_outer::<F, _>(&mut k8, &[s[0], s[1]], &v);
-                    for k in 0..4 {
-                        kz[k] += t[3] * pt.sv[k];
-                    }
-                    kans[0] += t[4] * pt.aw[0];
-                    kans[1] += t[4] * pt.aw[1];
-                    kans[2] += t[5] * pt.aw[2];
-                    kans[3] += t[5] * pt.aw[3];
-                } else {
-                    let v: [[f64; 8]; 3] = [
-                        std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j] + t[4] * s[2][j]),
-                        std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j] + t[5] * s[2][j]),
-                        std::array::from_fn(|j| t[3] * s[2][j] + t[4] * s[0][j] + t[5] * s[1][j]),
-                    ];
-                    add_outer::<F, _>(&mut k8, s, &v);
-                }
+                geo.add::<F>(&t, pt, ans);
             }
         }
     }
     if let Some(rq) = &rows_q {
-        // ANS parts of the force, once per element: sum of the ANS rows weighted by the
-        // point-summed stresses
-        for k in 0..4 {
-            for d in 0..3 {
-                out.f[3 * (2 * k + 1) + d] += fz[k] * rq.t[k][d];
-            }
-        }
-        for col in 0..24 {
-            out.f[col] +=
-                fans[0] * rq.e[0][col] + fans[1] * rq.e[1][col] + fans[2] * rq.e[2][col] + fans[3] * rq.e[3][col];
-        }
+        ansf.add_force(&mut out.f, rq);
     }
     if want_h {
-        if ans {
-            let a = &er.ans_s;
-            let c = er.thickness;
-            for k in 0..4 {
-                k8[2 * k + 1][2 * k + 1] += kz[k] * 0.25 * c * c;
-            }
-            add_sym_outer(&mut k8, &a[0][0], &a[0][2], kans[0]);
-            add_sym_outer(&mut k8, &a[1][0], &a[1][2], kans[1]);
-            add_sym_outer(&mut k8, &a[2][1], &a[2][2], kans[2]);
-            add_sym_outer(&mut k8, &a[3][1], &a[3][2], kans[3]);
-        }
-        for i in 0..8 {
-            for j in 0..8 {
-                let v = k8[i][j];
-                for d in 0..3 {
-                    out.h[3 * i + d][3 * j + d] += v;
-                }
-            }
-        }
+        geo.finish(&mut out.h, er, ans);
         if sym {
             // exactly symmetric: the upper triangle is the one computed in full
             mirror_upper(&mut out.h);

@@ -281,6 +281,164 @@ fn fiber_frame(j: &M3, theta: f64) -> [V3; 3] {
     [add(&scale(&a1, c), &scale(&a2, s)), add(&scale(&a1, -s), &scale(&a2, c)), a3]
 }
 
+/// What the quadrature points of one ply share: its stiffness (fibre frame), the EAS
+/// transformation at the element centre and the centre's Jacobian determinant.
+struct PlyFrame {
+    cmat: [[f64; 6]; 6],
+    t0: [[f64; 6]; 6],
+    detc: f64,
+    angle: f64,
+}
+
+impl PlyFrame {
+    fn new(q0: &[V3; 8], c: f64, layer: &crate::section::Layer) -> Result<PlyFrame, GeometryError> {
+        // Element-centre transformation for EAS, at the laminate's mid-surface (zeta = 0) with
+        // this layer's ply angle.
+        let (jc, _) = jacobian(q0, 0.0, 0.0, 0.0, c);
+        let detc = det3_cols(&jc);
+        let gcc = inv3_cols(&jc).ok_or(GeometryError::NonPositiveJacobian { xi: 0.0, eta: 0.0, zeta: 0.0, det: detc })?;
+        let t0 = strain_transform(&gcc, &fiber_frame(&jc, layer.angle));
+        Ok(PlyFrame { cmat: layer.material.stiffness_matrix(), t0, detc, angle: layer.angle })
+    }
+
+    /// The data of the quadrature point (xi, eta, zeta) with quadrature weight `wq` (without
+    /// the Jacobian determinant).
+    fn point(&self, q0: &[V3; 8], c: f64, (xi, eta, zeta): (f64, f64, f64), wq: f64) -> Result<PointRef, GeometryError> {
+        let (j, s) = jacobian(q0, xi, eta, zeta, c);
+        let det = det3_cols(&j);
+        if det.is_nan() || det <= 0.0 || !det.is_finite() {
+            return Err(GeometryError::NonPositiveJacobian { xi, eta, zeta, det });
+        }
+        let gc = inv3_cols(&j).unwrap();
+        let t = strain_transform(&gc, &fiber_frame(&j, self.angle));
+        let cmat = &self.cmat;
+        // c_par = T^T C T
+        let mut ct = [[0.0; 6]; 6];
+        for a in 0..6 {
+            for b in 0..6 {
+                ct[a][b] = (0..6).map(|k| cmat[a][k] * t[k][b]).sum();
+            }
+        }
+        let mut c_par = [[0.0; 6]; 6];
+        for a in 0..6 {
+            for b in 0..6 {
+                c_par[a][b] = (0..6).map(|k| t[k][a] * ct[k][b]).sum();
+            }
+        }
+        let g = self.eas_modes(xi, eta, zeta, det);
+        let mut cg = [[0.0; 5]; 6];
+        for a in 0..6 {
+            for b in 0..5 {
+                cg[a][b] = (0..6).map(|k| cmat[a][k] * g[k][b]).sum();
+            }
+        }
+        let mut cg_par = [[0.0; 5]; 6];
+        for a in 0..6 {
+            for b in 0..5 {
+                cg_par[a][b] = (0..6).map(|k| t[k][a] * cg[k][b]).sum();
+            }
+        }
+        let mut gcg = [[0.0; 5]; 5];
+        for a in 0..5 {
+            for b in 0..5 {
+                gcg[a][b] = (0..6).map(|k| g[k][a] * cg[k][b]).sum();
+            }
+        }
+        Ok(PointRef {
+            s,
+            w: wq * det,
+            c_par,
+            cg_par,
+            gcg,
+            r0: j,
+            sv: values(xi, eta),
+            aw: ans_weights(xi, eta),
+        })
+    }
+
+    /// EAS: G = detJc/detJ * T0 * M(xi, eta, zeta). zeta is the laminate's thickness
+    /// coordinate, so the thickness modes of the layers together represent the linear
+    /// through-thickness strain of bending (a layer-local zeta would lock a multi-ply laminate
+    /// in bending).
+    fn eas_modes(&self, xi: f64, eta: f64, zeta: f64, det: f64) -> [[f64; 5]; 6] {
+        let mut mm = [[0.0; 5]; 6];
+        mm[0][0] = xi;
+        mm[1][1] = eta;
+        mm[2][2] = xi;
+        mm[2][3] = eta;
+        mm[3][4] = zeta;
+        let f = self.detc / det;
+        let mut g = [[0.0; 5]; 6];
+        for a in 0..6 {
+            for b in 0..5 {
+                g[a][b] = f * (0..6).map(|k| self.t0[a][k] * mm[k][b]).sum::<f64>();
+            }
+        }
+        g
+    }
+}
+
+/// The inverse EAS block of each layer (`npl` points per layer).
+fn eas_inverses(points: &[PointRef], npl: usize, layers: usize) -> Result<Vec<[[f64; 5]; 5]>, GeometryError> {
+    let mut eas_inv = Vec::with_capacity(layers);
+    for l in 0..layers {
+        let mut kaa = [[0.0; 5]; 5];
+        for pt in &points[l * npl..(l + 1) * npl] {
+            for a in 0..5 {
+                for b in 0..5 {
+                    kaa[a][b] += pt.w * pt.gcg[a][b];
+                }
+            }
+        }
+        let mut inv = [[0.0; 5]; 5];
+        for col in 0..5 {
+            let mut e = [0.0; 5];
+            e[col] = 1.0;
+            if !cholesky_solve(&kaa, &mut e) {
+                return Err(GeometryError::EasSingular);
+            }
+            for row in 0..5 {
+                inv[row][col] = e[row];
+            }
+        }
+        eas_inv.push(inv);
+    }
+    Ok(eas_inv)
+}
+
+/// Consistent mass (8x8 per coordinate direction), gravity weights and total mass, with a
+/// rule exact for the polynomial degree.
+fn mass_data(q0: &[V3; 8], section: &Section, c: f64) -> ([[f64; 8]; 8], [f64; 8], f64) {
+    let zr = section.zeta_ranges();
+    let (mp, mw) = gauss(3);
+    let mut mass8 = [[0.0; 8]; 8];
+    let mut weight8 = [0.0; 8];
+    let mut mass = 0.0;
+    for (li, layer) in section.layers.iter().enumerate() {
+        let (z0, z1) = zr[li];
+        let (zmid, zhalf) = (0.5 * (z0 + z1), 0.5 * (z1 - z0));
+        for (iz, zl) in mp.iter().enumerate() {
+            let zeta = zmid + zhalf * zl;
+            for (ie, eta) in mp.iter().enumerate() {
+                for (ix, xi) in mp.iter().enumerate() {
+                    let (j, _) = jacobian(q0, *xi, *eta, zeta, c);
+                    let dv = mw[ix] * mw[ie] * mw[iz] * zhalf * det3_cols(&j);
+                    let n = position_vector(*xi, *eta, zeta, c);
+                    let rho = layer.material.rho;
+                    mass += rho * dv;
+                    for a in 0..8 {
+                        weight8[a] += rho * dv * n[a];
+                        for b in 0..8 {
+                            mass8[a][b] += rho * dv * n[a] * n[b];
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (mass8, weight8, mass)
+}
+
 impl ElementRef {
     /// Builds the reference data from the nodal vectors `q0` (positions and gradients).
     pub fn new(q0: &[V3; 8], section: &Section, quad: Quadrature, remedies: Remedies) -> Result<Self, GeometryError> {
@@ -300,142 +458,22 @@ impl ElementRef {
             let (z0, z1) = zr[li];
             let zmid = 0.5 * (z0 + z1);
             let zhalf = 0.5 * (z1 - z0);
-            let cmat = layer.material.stiffness_matrix();
-            // Element-centre transformation for EAS, at the laminate's mid-surface (zeta = 0)
-            // with this layer's ply angle.
-            let (jc, _) = jacobian(q0, 0.0, 0.0, 0.0, c);
-            let detc = det3_cols(&jc);
-            let gcc =
-                inv3_cols(&jc).ok_or(GeometryError::NonPositiveJacobian { xi: 0.0, eta: 0.0, zeta: 0.0, det: detc })?;
-            let t0 = strain_transform(&gcc, &fiber_frame(&jc, layer.angle));
+            let ply = PlyFrame::new(q0, c, layer)?;
             for (iz, zl) in tp.iter().enumerate() {
                 let zeta = zmid + zhalf * zl;
                 for (ie, eta) in gp.iter().enumerate() {
                     for (ix, xi) in gp.iter().enumerate() {
-                        let (j, s) = jacobian(q0, *xi, *eta, zeta, c);
-                        let det = det3_cols(&j);
-                        if det.is_nan() || det <= 0.0 || !det.is_finite() {
-                            return Err(GeometryError::NonPositiveJacobian { xi: *xi, eta: *eta, zeta, det });
-                        }
-                        let gc = inv3_cols(&j).unwrap();
-                        let t = strain_transform(&gc, &fiber_frame(&j, layer.angle));
-                        // c_par = T^T C T
-                        let mut ct = [[0.0; 6]; 6];
-                        for a in 0..6 {
-                            for b in 0..6 {
-                                ct[a][b] = (0..6).map(|k| cmat[a][k] * t[k][b]).sum();
-                            }
-                        }
-                        let mut c_par = [[0.0; 6]; 6];
-                        for a in 0..6 {
-                            for b in 0..6 {
-                                c_par[a][b] = (0..6).map(|k| t[k][a] * ct[k][b]).sum();
-                            }
-                        }
-                        // EAS: G = detJc/detJ * T0 * M(xi, eta, zeta). zeta is the laminate's
-                        // thickness coordinate, so the thickness modes of the layers together
-                        // represent the linear through-thickness strain of bending (a
-                        // layer-local zeta would lock a multi-ply laminate in bending).
-                        let mut mm = [[0.0; 5]; 6];
-                        mm[0][0] = *xi;
-                        mm[1][1] = *eta;
-                        mm[2][2] = *xi;
-                        mm[2][3] = *eta;
-                        mm[3][4] = zeta;
-                        let f = detc / det;
-                        let mut g = [[0.0; 5]; 6];
-                        for a in 0..6 {
-                            for b in 0..5 {
-                                g[a][b] = f * (0..6).map(|k| t0[a][k] * mm[k][b]).sum::<f64>();
-                            }
-                        }
-                        let mut cg = [[0.0; 5]; 6];
-                        for a in 0..6 {
-                            for b in 0..5 {
-                                cg[a][b] = (0..6).map(|k| cmat[a][k] * g[k][b]).sum();
-                            }
-                        }
-                        let mut cg_par = [[0.0; 5]; 6];
-                        for a in 0..6 {
-                            for b in 0..5 {
-                                cg_par[a][b] = (0..6).map(|k| t[k][a] * cg[k][b]).sum();
-                            }
-                        }
-                        let mut gcg = [[0.0; 5]; 5];
-                        for a in 0..5 {
-                            for b in 0..5 {
-                                gcg[a][b] = (0..6).map(|k| g[k][a] * cg[k][b]).sum();
-                            }
-                        }
-                        points.push(PointRef {
-                            s,
-                            w: gw[ix] * gw[ie] * tw[iz] * zhalf * det,
-                            c_par,
-                            cg_par,
-                            gcg,
-                            r0: j,
-                            sv: values(*xi, *eta),
-                            aw: ans_weights(*xi, *eta),
-                        });
+                        points.push(ply.point(q0, c, (*xi, *eta, zeta), gw[ix] * gw[ie] * tw[iz] * zhalf)?);
                     }
                 }
             }
         }
-        // EAS blocks per layer and their inverses.
         let npl = gp.len() * gp.len() * tp.len();
-        let mut eas_inv = Vec::with_capacity(section.layers.len());
-        for l in 0..section.layers.len() {
-            let mut kaa = [[0.0; 5]; 5];
-            for pt in &points[l * npl..(l + 1) * npl] {
-                for a in 0..5 {
-                    for b in 0..5 {
-                        kaa[a][b] += pt.w * pt.gcg[a][b];
-                    }
-                }
-            }
-            let mut inv = [[0.0; 5]; 5];
-            for col in 0..5 {
-                let mut e = [0.0; 5];
-                e[col] = 1.0;
-                if !cholesky_solve(&kaa, &mut e) {
-                    return Err(GeometryError::EasSingular);
-                }
-                for row in 0..5 {
-                    inv[row][col] = e[row];
-                }
-            }
-            eas_inv.push(inv);
-        }
-        // Consistent mass and gravity weights with a rule exact for the polynomial degree.
-        let (mp, mw) = gauss(3);
-        let mut mass8 = [[0.0; 8]; 8];
-        let mut weight8 = [0.0; 8];
-        let mut mass = 0.0;
-        for (li, layer) in section.layers.iter().enumerate() {
-            let (z0, z1) = zr[li];
-            let (zmid, zhalf) = (0.5 * (z0 + z1), 0.5 * (z1 - z0));
-            for (iz, zl) in mp.iter().enumerate() {
-                let zeta = zmid + zhalf * zl;
-                for (ie, eta) in mp.iter().enumerate() {
-                    for (ix, xi) in mp.iter().enumerate() {
-                        let (j, _) = jacobian(q0, *xi, *eta, zeta, c);
-                        let dv = mw[ix] * mw[ie] * mw[iz] * zhalf * det3_cols(&j);
-                        let n = position_vector(*xi, *eta, zeta, c);
-                        let rho = layer.material.rho;
-                        mass += rho * dv;
-                        for a in 0..8 {
-                            weight8[a] += rho * dv * n[a];
-                            for b in 0..8 {
-                                mass8[a][b] += rho * dv * n[a] * n[b];
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        let eas_inv = eas_inverses(&points, npl, section.layers.len())?;
+        let (mass8, weight8, mass) = mass_data(q0, section, c);
         Ok(ElementRef {
             thickness: c,
-            points_per_layer: gp.len() * gp.len() * tp.len(),
+            points_per_layer: npl,
             layers: section.layers.len(),
             points,
             damping: section.damping,

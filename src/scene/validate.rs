@@ -90,8 +90,22 @@ pub(crate) fn check_profile(path: &str, p: &Profile) -> Result<(), SceneError> {
 }
 
 impl Scene {
-    /// Checks every value of the scene that can be checked without building the mesh.
+    /// Checks every value of the scene that can be checked without building the mesh; the
+    /// error names the first offending field.
     pub fn validate(&self) -> Result<(), SceneError> {
+        self.validate_mesh()?;
+        self.validate_materials()?;
+        self.validate_section()?;
+        self.validate_node_sets()?;
+        let constraints = self.validate_constraints()?;
+        self.validate_loads()?;
+        self.validate_masses_and_springs()?;
+        self.validate_outputs(&constraints)?;
+        self.validate_analysis()
+    }
+
+    /// The mesh generator or the explicit nodes and elements.
+    fn validate_mesh(&self) -> Result<(), SceneError> {
         match &self.mesh {
             MeshSpec::Plate(p) => {
                 finite("mesh.plate.origin", &p.origin)?;
@@ -152,6 +166,11 @@ impl Scene {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Material constants (their stiffness is checked when the model is built).
+    fn validate_materials(&self) -> Result<(), SceneError> {
         if self.materials.is_empty() {
             return Err(SceneError::new("materials", "at least one material is required"));
         }
@@ -181,6 +200,11 @@ impl Scene {
             }
             // the stiffness's positive definiteness is checked when the model is built
         }
+        Ok(())
+    }
+
+    /// Layers, damping, gravity, quadrature and threads.
+    fn validate_section(&self) -> Result<(), SceneError> {
         if self.layers.is_empty() {
             return Err(SceneError::new("layers", "at least one layer is required"));
         }
@@ -208,6 +232,11 @@ impl Scene {
         count("element.in_plane_points", self.element.in_plane_points, 1, 5)?;
         count("threads", self.threads, 1, 64)?;
         count("element.thickness_points", self.element.thickness_points, 1, 5)?;
+        Ok(())
+    }
+
+    /// Node set selectors.
+    fn validate_node_sets(&self) -> Result<(), SceneError> {
         for (name, s) in &self.node_sets {
             let p = format!("node_sets.{name}");
             match s {
@@ -222,29 +251,36 @@ impl Scene {
                 _ => {}
             }
         }
-        let set_ok = |path: &str, s: &str| -> Result<(), SceneError> {
-            if self.node_sets.contains_key(s) {
-                Ok(())
-            } else {
-                Err(SceneError::new(
-                    path,
-                    format!(
-                        "unknown node set '{s}' (defined: {})",
-                        self.node_sets.keys().cloned().collect::<Vec<_>>().join(", ")
-                    ),
-                ))
-            }
-        };
+        Ok(())
+    }
+
+    /// `s` names a node set of the scene.
+    fn set_ok(&self, path: &str, s: &str) -> Result<(), SceneError> {
+        if self.node_sets.contains_key(s) {
+            Ok(())
+        } else {
+            Err(SceneError::new(
+                path,
+                format!(
+                    "unknown node set '{s}' (defined: {})",
+                    self.node_sets.keys().cloned().collect::<Vec<_>>().join(", ")
+                ),
+            ))
+        }
+    }
+
+    /// The constraints; returns their names.
+    fn validate_constraints(&self) -> Result<Vec<String>, SceneError> {
         let mut cnames: Vec<String> = Vec::new();
         for (i, c) in self.constraints.iter().enumerate() {
-            let (name, set) = match c {
+            let name = match c {
                 ConstraintSpec::Fix { name, set, .. } => {
-                    set_ok(&format!("constraints.{i}.fix.set"), set)?;
-                    (name.clone().unwrap_or_else(|| set.clone()), set)
+                    self.set_ok(&format!("constraints.{i}.fix.set"), set)?;
+                    name.clone().unwrap_or_else(|| set.clone())
                 }
                 ConstraintSpec::PrescribedMotion { name, set, center, translation, rotation_axis, angle, .. } => {
                     let p = format!("constraints.{i}.prescribed_motion");
-                    set_ok(&format!("{p}.set"), set)?;
+                    self.set_ok(&format!("{p}.set"), set)?;
                     if let Some(c) = center {
                         finite(&format!("{p}.center"), c)?;
                     }
@@ -257,10 +293,9 @@ impl Scene {
                     if let Some(a) = angle {
                         check_profile(&format!("{p}.angle"), a)?;
                     }
-                    (name.clone().unwrap_or_else(|| set.clone()), set)
+                    name.clone().unwrap_or_else(|| set.clone())
                 }
             };
-            let _ = set;
             if cnames.contains(&name) {
                 return Err(SceneError::new(
                     &format!("constraints.{i}"),
@@ -269,20 +304,25 @@ impl Scene {
             }
             cnames.push(name);
         }
+        Ok(cnames)
+    }
+
+    /// Loads and their profiles.
+    fn validate_loads(&self) -> Result<(), SceneError> {
         for (i, l) in self.loads.iter().enumerate() {
             match l {
                 LoadSpec::NodalForce { set, force, profile, .. } => {
-                    set_ok(&format!("loads.{i}.nodal_force.set"), set)?;
+                    self.set_ok(&format!("loads.{i}.nodal_force.set"), set)?;
                     finite(&format!("loads.{i}.nodal_force.force"), force)?;
                     check_profile(&format!("loads.{i}.nodal_force.profile"), profile)?;
                 }
                 LoadSpec::NodalMoment { set, moment, profile, .. } => {
-                    set_ok(&format!("loads.{i}.nodal_moment.set"), set)?;
+                    self.set_ok(&format!("loads.{i}.nodal_moment.set"), set)?;
                     finite(&format!("loads.{i}.nodal_moment.moment"), moment)?;
                     check_profile(&format!("loads.{i}.nodal_moment.profile"), profile)?;
                 }
                 LoadSpec::EdgeLoad { set, force_per_length, profile } => {
-                    set_ok(&format!("loads.{i}.edge_load.set"), set)?;
+                    self.set_ok(&format!("loads.{i}.edge_load.set"), set)?;
                     finite(&format!("loads.{i}.edge_load.force_per_length"), force_per_length)?;
                     check_profile(&format!("loads.{i}.edge_load.profile"), profile)?;
                 }
@@ -292,12 +332,17 @@ impl Scene {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Point masses and springs.
+    fn validate_masses_and_springs(&self) -> Result<(), SceneError> {
         for (i, m) in self.point_masses.iter().enumerate() {
-            set_ok(&format!("point_masses.{i}.set"), &m.set)?;
+            self.set_ok(&format!("point_masses.{i}.set"), &m.set)?;
             positive(&format!("point_masses.{i}.mass"), m.mass)?;
         }
         for (i, s) in self.springs.iter().enumerate() {
-            set_ok(&format!("springs.{i}.set"), &s.set)?;
+            self.set_ok(&format!("springs.{i}.set"), &s.set)?;
             finite(&format!("springs.{i}.stiffness"), &s.stiffness)?;
             finite(&format!("springs.{i}.damping"), &s.damping)?;
             if s.stiffness.iter().chain(s.damping.iter()).any(|v| *v < 0.0) {
@@ -307,6 +352,11 @@ impl Scene {
                 finite(&format!("springs.{i}.anchor"), a)?;
             }
         }
+        Ok(())
+    }
+
+    /// Output names, components and targets.
+    fn validate_outputs(&self, cnames: &[String]) -> Result<(), SceneError> {
         let mut onames: Vec<&str> = Vec::new();
         for (i, o) in self.outputs.iter().enumerate() {
             let p = format!("outputs.{i}");
@@ -334,7 +384,7 @@ impl Scene {
             }
             match o.quantity {
                 Quantity::Position | Quantity::Displacement | Quantity::Velocity | Quantity::Gradient => match &o.set {
-                    Some(s) => set_ok(&format!("{p}.set"), s)?,
+                    Some(s) => self.set_ok(&format!("{p}.set"), s)?,
                     None => return Err(SceneError::new(&format!("{p}.set"), "a node quantity needs a `set`")),
                 },
                 Quantity::ReactionForce | Quantity::ReactionMoment => match &o.constraint {
@@ -350,6 +400,11 @@ impl Scene {
                 _ => {}
             }
         }
+        Ok(())
+    }
+
+    /// The analysis settings.
+    fn validate_analysis(&self) -> Result<(), SceneError> {
         match &self.analysis {
             AnalysisSpec::Dynamic(d) => {
                 positive("analysis.dynamic.t_end", d.t_end)?;

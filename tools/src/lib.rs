@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bench;
+pub mod bench_tables;
 pub mod extremes;
 #[doc(hidden)]
 pub mod fuzzing;
