@@ -25,9 +25,9 @@
 //! iteration limits, load steps) are kept in ranges that bound the work of one call.
 
 use crate::fmi::ffi::*;
-use crate::fmi::instance::{Instance, Mode};
 use crate::fmi::logger::{Cat, LOG_CATEGORIES};
 use crate::fmi::types::*;
+use crate::fmi::{Instance, Mode};
 use crate::scene::{MeshSpec, Scene};
 use crate::simulation::Simulation;
 use std::cell::RefCell;
@@ -297,7 +297,7 @@ fn nonfinite_outputs(c: fmi2Component) -> bool {
 /// Whether `c`'s current parameters keep initialization (model build, static solve) cheap.
 fn params_in_budget(c: fmi2Component) -> bool {
     let i = inst(c);
-    i.table.params.iter().zip(&i.run.params).all(|(p, &v)| match bounds(&i.table.vars[p.var].name) {
+    i.table().params.iter().zip(&i.run().params).all(|(p, &v)| match bounds(&i.table().vars[p.var].name) {
         Some((lo, hi)) => !(v.is_finite() && v > 0.0) || (lo..=hi).contains(&v),
         None => true,
     })
@@ -311,7 +311,7 @@ fn step_in_budget(c: fmi2Component, tc: f64, h: f64) -> bool {
     if !(h.is_finite() && h > 0.0) {
         return true; // refused at once
     }
-    if let Some(stop) = i.run.stop_time {
+    if let Some(stop) = i.run().stop_time {
         if tc + h > stop + 1e-12 + 1e-9 * stop.abs().max(h) {
             return true; // refused at once
         }
@@ -601,11 +601,11 @@ impl Harness {
         let i = inst(slot.c);
         if status == fmi2Error {
             assert_eq!(i.mode(), Mode::Error, "{what} returned fmi2Error but the instance is not in the error state");
-            if i.log.enabled(Cat::Error) {
+            if i.logger().enabled(Cat::Error) {
                 assert!(msgs.iter().any(|m| m.status == fmi2Error), "{what} returned fmi2Error without logging why");
             }
         }
-        if status == fmi2Discard && i.log.enabled(Cat::Discard) {
+        if status == fmi2Discard && i.logger().enabled(Cat::Discard) {
             assert!(msgs.iter().any(|m| m.status == fmi2Discard), "{what} returned fmi2Discard without logging why");
         }
     }
@@ -1082,7 +1082,7 @@ impl Harness {
                 };
                 // a foreign pointer is neither adopted nor freed (unless the address is reused by
                 // one of this instance's own states)
-                if !theirs.is_null() && !inst(c).snapshots.contains(&(theirs as usize)) {
+                if !theirs.is_null() && !inst(c).owns_state(theirs) {
                     assert_eq!(h, theirs, "a foreign FMU state pointer was changed");
                 }
             }
@@ -1173,7 +1173,7 @@ impl Harness {
     fn do_step(&mut self, s: usize, b: &mut Bytes) {
         let c = self.slots[s].c;
         let t = inst(c).time();
-        let stop = inst(c).run.stop_time;
+        let stop = inst(c).run().stop_time;
         let dt = fmu(self.slots[s].kind).table.step_size;
         let tc = match b.u8() % 8 {
             0..=3 => t,
@@ -1219,7 +1219,7 @@ impl Harness {
         } else if st == fmi2Discard {
             assert_eq!(i.mode(), Mode::StepFailed, "a discarded step leaves the instance in Step Failed");
             assert_eq!(i.time().to_bits(), before.to_bits(), "a discarded step moved the time");
-            assert!(i.run.terminated && i.run.last_successful_time == tc);
+            assert!(i.run().terminated && i.run().last_successful_time == tc);
             let out = i.simulation().map(|s| s.outputs()).unwrap_or_default();
             assert!(out.iter().all(|v| v.is_finite()), "a discarded step left outputs {out:?}");
         }

@@ -34,7 +34,7 @@ fn last(log: &Log) -> String {
 }
 
 fn vr(i: &Instance, name: &str) -> u32 {
-    i.table.by_name(name).unwrap_or_else(|| panic!("no variable {name}")).vr
+    i.table().by_name(name).unwrap_or_else(|| panic!("no variable {name}")).vr
 }
 
 fn init(i: &mut Instance) {
@@ -157,7 +157,7 @@ fn state_machine_and_values() {
 
 fn set(i: &mut Instance, name: &str, v: f64) {
     let r = vr(i, name);
-    let s = if i.table.vars[r as usize].ty == ancf_shell::fmi::vars::VarType::Integer {
+    let s = if i.table().vars[r as usize].ty == ancf_shell::fmi::vars::VarType::Integer {
         i.set_integer(&[r], &[v as i32])
     } else {
         i.set_real(&[r], &[v])
@@ -203,12 +203,14 @@ fn impossible_step_is_discarded_with_terminated() {
     // the instance is exactly as before the step: simulation state (positions, velocities,
     // accelerations, EAS parameters, time, step-size memory, counters), parameters and inputs
     // bit for bit (Debug prints the shortest round-trip form of every double); only the FMI
-    // status fields (mode, terminated, last successful time) say that a step was discarded
-    let now = i.snapshot();
-    assert!(format!("{:?}", now.sim) == format!("{:?}", snap.sim), "the failed step changed the state");
-    let mut run = now.run.clone();
-    (run.mode, run.terminated) = (snap.run.mode, snap.run.terminated);
-    assert!(format!("{run:?}") == format!("{:?}", snap.run), "the failed step changed the run");
+    // status fields (mode, terminated; the last successful time is tc) say that a step was
+    // discarded
+    let now = format!("{:?}", i.snapshot());
+    let status = |s: &str| (s.matches("mode: StepFailed").count(), s.matches("terminated: true").count());
+    assert_eq!(status(&now), (1, 1), "{now}");
+    let now =
+        now.replacen("mode: StepFailed", "mode: StepComplete", 1).replacen("terminated: true", "terminated: false", 1);
+    assert!(now == format!("{snap:?}"), "the failed step changed the state");
     // a retry with the load back to normal, in the same instance ...
     set(&mut i, "load_scale", 1.0);
     let retry = steps(&mut i, 2, 3, 1e-3, z);

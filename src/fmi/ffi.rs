@@ -7,8 +7,9 @@
 
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
-use super::instance::{Instance, Snapshot, INSTANCE_MAGIC};
+use super::instance::Instance;
 use super::logger::{Cat, Logger, Sink};
+use super::machine::Function;
 use super::types::*;
 use std::cell::Cell;
 use std::ffi::{c_void, CStr};
@@ -129,7 +130,7 @@ unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
         return None;
     }
     let i = &mut *(c as *mut Instance);
-    (i.magic == INSTANCE_MAGIC).then_some(i)
+    i.is_live().then_some(i)
 }
 
 /// Runs an instance call behind the panic boundary.
@@ -142,10 +143,10 @@ fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance) -> fmi2Statu
         Ok(s) => s,
         Err(msg) => {
             let inst = unsafe { &mut *ip };
+            // (error() enters the error state before it logs)
             let _ = guarded(|| {
                 inst.error(&format!("{func}: internal error (panic: {msg}); the instance is unusable until fmi2Reset"))
             });
-            inst.run.mode = super::instance::Mode::Error;
             fmi2Error
         }
     }
@@ -176,10 +177,6 @@ unsafe fn string(s: fmi2String) -> Option<String> {
     (!s.is_null()).then(|| CStr::from_ptr(s).to_string_lossy().into_owned())
 }
 
-fn null_arg(i: &mut Instance, func: &str, what: &str) -> fmi2Status {
-    i.error(&format!("{func}: {what} is NULL"))
-}
-
 // ------------------------------------------------------------------------- common functions
 
 #[unsafe(no_mangle)]
@@ -201,13 +198,13 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 ) -> fmi2Status {
     with(c, "fmi2SetDebugLogging", |i| {
         let Some(cats) = slice(categories, nCategories) else {
-            return null_arg(i, "fmi2SetDebugLogging", "categories");
+            return i.null_arg(Function::SetDebugLogging, "categories");
         };
         let mut names = Vec::with_capacity(cats.len());
         for &p in cats {
             match string(p) {
                 Some(s) => names.push(s),
-                None => return null_arg(i, "fmi2SetDebugLogging", "a category name"),
+                None => return i.null_arg(Function::SetDebugLogging, "a category name"),
             }
         }
         let refs: Vec<&str> = names.iter().map(String::as_str).collect();
@@ -227,6 +224,33 @@ fn library_path() -> Option<PathBuf> {
         }
     }
     None
+}
+
+/// The resources directory of `fmi2Instantiate`: the decoded `fmuResourceLocation`, else the
+/// one beside the library `lib` (logged); None (the failure logged) when neither is usable.
+fn resources_dir(location: Option<&str>, lib: Option<&std::path::Path>, log: &Logger) -> Option<PathBuf> {
+    if let Some(p) = location.and_then(super::uri::decode_resource_location).filter(|p| p.is_dir()) {
+        return Some(p);
+    }
+    let shown = location.unwrap_or("NULL");
+    match lib.and_then(super::uri::resources_beside_library) {
+        Some(p) => {
+            let msg = format!(
+                "fmuResourceLocation {shown:?} is not a usable directory; using {} beside the library",
+                p.display()
+            );
+            log.log(fmi2OK, Cat::Events, &msg);
+            Some(p)
+        }
+        None => {
+            log.log(
+                fmi2Error,
+                Cat::Error,
+                &format!("fmi2Instantiate: fmuResourceLocation {shown:?} is not a usable file URI of the resources directory, and there is none beside the library"),
+            );
+            None
+        }
+    }
 }
 
 #[unsafe(no_mangle)]
@@ -268,32 +292,9 @@ pub unsafe extern "C" fn fmi2Instantiate(
             fail("fmuGUID is NULL");
             return null_mut();
         };
-        let location = string(fmuResourceLocation);
         let lib = library_path();
-        let decoded = location.as_deref().and_then(super::uri::decode_resource_location).filter(|p| p.is_dir());
-        let resources = match decoded {
-            Some(p) => p,
-            None => match lib.as_deref().and_then(super::uri::resources_beside_library) {
-                Some(p) => {
-                    log.log(
-                        fmi2OK,
-                        Cat::Events,
-                        &format!(
-                            "fmuResourceLocation {:?} is not a usable directory; using {} beside the library",
-                            location.as_deref().unwrap_or("NULL"),
-                            p.display()
-                        ),
-                    );
-                    p
-                }
-                None => {
-                    fail(&format!(
-                        "fmuResourceLocation {:?} is not a usable file URI of the resources directory, and there is none beside the library",
-                        location.as_deref().unwrap_or("NULL")
-                    ));
-                    return null_mut();
-                }
-            },
+        let Some(resources) = resources_dir(string(fmuResourceLocation).as_deref(), lib.as_deref(), &log) else {
+            return null_mut();
         };
         let id = lib.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned());
         match Instance::new(log, &resources, Some(&guid), id.as_deref()) {
@@ -324,16 +325,16 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     // a NULL, foreign or already freed component is ignored (there is no logger to tell)
     let Some(inst) = instance(c) else { return };
     let ip: *mut Instance = inst;
-    unregister(c);
-    let _ = guarded(|| {
+    let free = guarded(|| {
         let inst = &mut *ip;
         inst.trace(|| "fmi2FreeInstance".into());
-        for p in inst.snapshots.drain() {
-            drop(Box::from_raw(p as *mut Snapshot));
-        }
-        inst.magic = 0;
-        drop(Box::from_raw(ip));
+        inst.may_free()
     });
+    if free == Ok(true) {
+        unregister(c);
+        // dropping the instance frees the FMU states the master did not free
+        let _ = guarded(|| drop(Box::from_raw(ip)));
+    }
 }
 
 #[unsafe(no_mangle)]
@@ -391,33 +392,52 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 
 unsafe fn get_values<T>(
     c: fmi2Component,
-    name: &str,
+    f: Function,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *mut T,
-    f: impl FnOnce(&mut Instance, &[u32], &mut [T]) -> fmi2Status,
+    call: impl FnOnce(&mut Instance, &[u32], &mut [T]) -> fmi2Status,
 ) -> fmi2Status {
+    let name = f.name();
     with(c, name, |i| {
-        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, name, "vr") };
-        let Some(out) = slice_mut(value, nvr) else { return null_arg(i, name, "value") };
+        let Some(vrs) = slice(vr, nvr) else { return i.null_arg(f, "vr") };
+        let Some(out) = slice_mut(value, nvr) else { return i.null_arg(f, "value") };
         i.trace(|| format!("{name}(vr={vrs:?})"));
-        f(i, vrs, out)
+        call(i, vrs, out)
     })
 }
 
 unsafe fn set_values<T: std::fmt::Debug>(
     c: fmi2Component,
-    name: &str,
+    f: Function,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *const T,
-    f: impl FnOnce(&mut Instance, &[u32], &[T]) -> fmi2Status,
+    call: impl FnOnce(&mut Instance, &[u32], &[T]) -> fmi2Status,
 ) -> fmi2Status {
+    let name = f.name();
     with(c, name, |i| {
-        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, name, "vr") };
-        let Some(vals) = slice(value, nvr) else { return null_arg(i, name, "value") };
+        let Some(vrs) = slice(vr, nvr) else { return i.null_arg(f, "vr") };
+        let Some(vals) = slice(value, nvr) else { return i.null_arg(f, "value") };
         i.trace(|| format!("{name}(vr={vrs:?}, value={vals:?})"));
-        f(i, vrs, vals)
+        call(i, vrs, vals)
+    })
+}
+
+/// `fmi2Get/SetBoolean` and `fmi2Get/SetString` (this FMU has no such variables).
+unsafe fn no_such_type(
+    c: fmi2Component,
+    f: Function,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value_is_null: bool,
+) -> fmi2Status {
+    with(c, f.name(), |i| {
+        let Some(vrs) = slice(vr, nvr) else { return i.null_arg(f, "vr") };
+        if nvr > 0 && value_is_null {
+            return i.null_arg(f, "value");
+        }
+        i.no_such_type(f, vrs)
     })
 }
 
@@ -428,7 +448,7 @@ pub unsafe extern "C" fn fmi2GetReal(
     nvr: usize,
     value: *mut fmi2Real,
 ) -> fmi2Status {
-    get_values(c, "fmi2GetReal", vr, nvr, value, |i, v, o| i.get_real(v, o))
+    get_values(c, Function::GetReal, vr, nvr, value, |i, v, o| i.get_real(v, o))
 }
 
 #[unsafe(no_mangle)]
@@ -438,7 +458,7 @@ pub unsafe extern "C" fn fmi2GetInteger(
     nvr: usize,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    get_values(c, "fmi2GetInteger", vr, nvr, value, |i, v, o| i.get_integer(v, o))
+    get_values(c, Function::GetInteger, vr, nvr, value, |i, v, o| i.get_integer(v, o))
 }
 
 #[unsafe(no_mangle)]
@@ -448,7 +468,7 @@ pub unsafe extern "C" fn fmi2SetReal(
     nvr: usize,
     value: *const fmi2Real,
 ) -> fmi2Status {
-    set_values(c, "fmi2SetReal", vr, nvr, value, |i, v, x| i.set_real(v, x))
+    set_values(c, Function::SetReal, vr, nvr, value, |i, v, x| i.set_real(v, x))
 }
 
 #[unsafe(no_mangle)]
@@ -458,7 +478,7 @@ pub unsafe extern "C" fn fmi2SetInteger(
     nvr: usize,
     value: *const fmi2Integer,
 ) -> fmi2Status {
-    set_values(c, "fmi2SetInteger", vr, nvr, value, |i, v, x| i.set_integer(v, x))
+    set_values(c, Function::SetInteger, vr, nvr, value, |i, v, x| i.set_integer(v, x))
 }
 
 #[unsafe(no_mangle)]
@@ -468,13 +488,7 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     nvr: usize,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    with(c, "fmi2GetBoolean", |i| {
-        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, "fmi2GetBoolean", "vr") };
-        if nvr > 0 && value.is_null() {
-            return null_arg(i, "fmi2GetBoolean", "value");
-        }
-        i.no_such_type("fmi2GetBoolean", vrs, false)
-    })
+    no_such_type(c, Function::GetBoolean, vr, nvr, value.is_null())
 }
 
 #[unsafe(no_mangle)]
@@ -484,13 +498,7 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    with(c, "fmi2GetString", |i| {
-        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, "fmi2GetString", "vr") };
-        if nvr > 0 && value.is_null() {
-            return null_arg(i, "fmi2GetString", "value");
-        }
-        i.no_such_type("fmi2GetString", vrs, false)
-    })
+    no_such_type(c, Function::GetString, vr, nvr, value.is_null())
 }
 
 #[unsafe(no_mangle)]
@@ -500,13 +508,7 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     nvr: usize,
     value: *const fmi2Boolean,
 ) -> fmi2Status {
-    with(c, "fmi2SetBoolean", |i| {
-        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, "fmi2SetBoolean", "vr") };
-        if nvr > 0 && value.is_null() {
-            return null_arg(i, "fmi2SetBoolean", "value");
-        }
-        i.no_such_type("fmi2SetBoolean", vrs, true)
-    })
+    no_such_type(c, Function::SetBoolean, vr, nvr, value.is_null())
 }
 
 #[unsafe(no_mangle)]
@@ -516,75 +518,43 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    with(c, "fmi2SetString", |i| {
-        let Some(vrs) = slice(vr, nvr) else { return null_arg(i, "fmi2SetString", "vr") };
-        if nvr > 0 && value.is_null() {
-            return null_arg(i, "fmi2SetString", "value");
-        }
-        i.no_such_type("fmi2SetString", vrs, true)
-    })
+    no_such_type(c, Function::SetString, vr, nvr, value.is_null())
 }
 
 // ------------------------------------------------------------------------- FMU state
 
-/// Whether `p` is a state handed out by this instance.
-fn owned(i: &Instance, p: fmi2FMUstate) -> bool {
-    !p.is_null() && i.snapshots.contains(&(p as usize))
-}
-
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
     with(c, "fmi2GetFMUstate", |i| {
-        if let Err(s) = i.state_allowed("fmi2GetFMUstate") {
-            return s;
-        }
         if FMUstate.is_null() {
-            return null_arg(i, "fmi2GetFMUstate", "FMUstate");
+            return i.null_arg(Function::GetFMUstate, "FMUstate");
         }
-        let snap = i.snapshot();
-        let cur = *FMUstate;
-        if cur.is_null() {
-            let p = Box::into_raw(Box::new(snap));
-            i.snapshots.insert(p as usize);
-            *FMUstate = p as fmi2FMUstate;
-        } else if owned(i, cur) {
-            *(cur as *mut Snapshot) = snap;
-        } else {
-            return i.error("fmi2GetFMUstate: *FMUstate is neither NULL nor a state of this instance");
+        match i.get_fmu_state(*FMUstate) {
+            Ok(h) => {
+                *FMUstate = h;
+                fmi2OK
+            }
+            Err(s) => s,
         }
-        i.trace(|| format!("fmi2GetFMUstate -> {:p} at t = {}", *FMUstate, i.time()));
-        fmi2OK
     })
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
-    with(c, "fmi2SetFMUstate", |i| {
-        if let Err(s) = i.state_allowed("fmi2SetFMUstate") {
-            return s;
-        }
-        if !owned(i, FMUstate) {
-            return i.error("fmi2SetFMUstate: FMUstate is NULL or not a state of this instance");
-        }
-        let snap = (*(FMUstate as *const Snapshot)).clone();
-        i.trace(|| format!("fmi2SetFMUstate({FMUstate:p})"));
-        i.restore(&snap)
-    })
+    with(c, "fmi2SetFMUstate", |i| i.set_fmu_state(FMUstate))
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
     with(c, "fmi2FreeFMUstate", |i| {
-        if FMUstate.is_null() || (*FMUstate).is_null() {
-            return fmi2OK;
+        if FMUstate.is_null() {
+            return fmi2OK; // nothing to free
         }
-        let p = *FMUstate;
-        if !i.snapshots.remove(&(p as usize)) {
-            return i.error("fmi2FreeFMUstate: not a state of this instance (already freed?)");
+        let s = i.free_fmu_state(*FMUstate);
+        if s == fmi2OK {
+            *FMUstate = null_mut();
         }
-        drop(Box::from_raw(p as *mut Snapshot));
-        *FMUstate = null_mut();
-        fmi2OK
+        s
     })
 }
 
@@ -594,18 +564,18 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     FMUstate: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    with(c, "fmi2SerializedFMUstateSize", |i| {
-        if let Err(s) = i.state_allowed("fmi2SerializedFMUstateSize") {
-            return s;
-        }
+    let f = Function::SerializedFMUstateSize;
+    with(c, f.name(), |i| {
         if size.is_null() {
-            return null_arg(i, "fmi2SerializedFMUstateSize", "size");
+            return i.null_arg(f, "size");
         }
-        if !owned(i, FMUstate) {
-            return i.error("fmi2SerializedFMUstateSize: FMUstate is NULL or not a state of this instance");
+        match i.serialize_fmu_state(f, FMUstate) {
+            Ok(bytes) => {
+                *size = bytes.len();
+                fmi2OK
+            }
+            Err(s) => s,
         }
-        *size = i.serialize(&*(FMUstate as *const Snapshot)).len();
-        fmi2OK
     })
 }
 
@@ -616,14 +586,12 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     serializedState: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    with(c, "fmi2SerializeFMUstate", |i| {
-        if let Err(s) = i.state_allowed("fmi2SerializeFMUstate") {
-            return s;
-        }
-        if !owned(i, FMUstate) {
-            return i.error("fmi2SerializeFMUstate: FMUstate is NULL or not a state of this instance");
-        }
-        let bytes = i.serialize(&*(FMUstate as *const Snapshot));
+    let f = Function::SerializeFMUstate;
+    with(c, f.name(), |i| {
+        let bytes = match i.serialize_fmu_state(f, FMUstate) {
+            Ok(b) => b,
+            Err(s) => return s,
+        };
         if size < bytes.len() {
             return i.error(&format!(
                 "fmi2SerializeFMUstate: buffer of {size} bytes is smaller than the state ({} bytes)",
@@ -631,7 +599,7 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
             ));
         }
         let Some(out) = slice_mut(serializedState as *mut u8, bytes.len()) else {
-            return null_arg(i, "fmi2SerializeFMUstate", "serializedState");
+            return i.null_arg(f, "serializedState");
         };
         out.copy_from_slice(&bytes);
         fmi2OK
@@ -645,29 +613,21 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    with(c, "fmi2DeSerializeFMUstate", |i| {
-        if let Err(s) = i.state_allowed("fmi2DeSerializeFMUstate") {
-            return s;
-        }
+    let f = Function::DeSerializeFMUstate;
+    with(c, f.name(), |i| {
         if FMUstate.is_null() {
-            return null_arg(i, "fmi2DeSerializeFMUstate", "FMUstate");
+            return i.null_arg(f, "FMUstate");
         }
         let Some(bytes) = slice(serializedState as *const u8, size) else {
-            return null_arg(i, "fmi2DeSerializeFMUstate", "serializedState");
+            return i.null_arg(f, "serializedState");
         };
-        let snap = match i.deserialize(bytes) {
-            Ok(s) => s,
-            Err(st) => return st,
-        };
-        let cur = *FMUstate;
-        if owned(i, cur) {
-            *(cur as *mut Snapshot) = snap;
-        } else {
-            let p = Box::into_raw(Box::new(snap));
-            i.snapshots.insert(p as usize);
-            *FMUstate = p as fmi2FMUstate;
+        match i.deserialize_fmu_state(bytes, *FMUstate) {
+            Ok(h) => {
+                *FMUstate = h;
+                fmi2OK
+            }
+            Err(s) => s,
         }
-        fmi2OK
     })
 }
 
@@ -682,9 +642,7 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
     let _ = (vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
-    with(c, "fmi2GetDirectionalDerivative", |i| {
-        i.unsupported("fmi2GetDirectionalDerivative", "providesDirectionalDerivative = false")
-    })
+    with(c, "fmi2GetDirectionalDerivative", |i| i.unsupported(Function::GetDirectionalDerivative))
 }
 
 // ------------------------------------------------------------------------- co-simulation
@@ -702,7 +660,7 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
         if nvr == 0 {
             return fmi2OK;
         }
-        i.unsupported("fmi2SetRealInputDerivatives", "canInterpolateInputs = false")
+        i.unsupported(Function::SetRealInputDerivatives)
     })
 }
 
@@ -719,7 +677,7 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
         if nvr == 0 {
             return fmi2OK;
         }
-        i.unsupported("fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder = 0")
+        i.unsupported(Function::GetRealOutputDerivatives)
     })
 }
 
@@ -740,18 +698,16 @@ pub unsafe extern "C" fn fmi2DoStep(
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2CancelStep", |i| {
-        i.unsupported("fmi2CancelStep", "fmi2DoStep runs synchronously: there is no step in progress")
-    })
+    with(c, "fmi2CancelStep", |i| i.unsupported(Function::CancelStep))
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     with(c, "fmi2GetStatus", |i| {
         if value.is_null() {
-            return null_arg(i, "fmi2GetStatus", "value");
+            return i.null_arg(Function::GetStatus, "value");
         }
-        i.get_status("fmi2GetStatus", s)
+        i.get_status(Function::GetStatus, s)
     })
 }
 
@@ -759,7 +715,7 @@ pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, valu
 pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
     with(c, "fmi2GetRealStatus", |i| {
         if value.is_null() {
-            return null_arg(i, "fmi2GetRealStatus", "value");
+            return i.null_arg(Function::GetRealStatus, "value");
         }
         i.get_real_status(s, &mut *value)
     })
@@ -773,9 +729,9 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
 ) -> fmi2Status {
     with(c, "fmi2GetIntegerStatus", |i| {
         if value.is_null() {
-            return null_arg(i, "fmi2GetIntegerStatus", "value");
+            return i.null_arg(Function::GetIntegerStatus, "value");
         }
-        i.get_status("fmi2GetIntegerStatus", s)
+        i.get_status(Function::GetIntegerStatus, s)
     })
 }
 
@@ -787,7 +743,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 ) -> fmi2Status {
     with(c, "fmi2GetBooleanStatus", |i| {
         if value.is_null() {
-            return null_arg(i, "fmi2GetBooleanStatus", "value");
+            return i.null_arg(Function::GetBooleanStatus, "value");
         }
         i.get_boolean_status(s, &mut *value)
     })
@@ -801,9 +757,9 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
 ) -> fmi2Status {
     with(c, "fmi2GetStringStatus", |i| {
         if value.is_null() {
-            return null_arg(i, "fmi2GetStringStatus", "value");
+            return i.null_arg(Function::GetStringStatus, "value");
         }
-        i.get_status("fmi2GetStringStatus", s)
+        i.get_status(Function::GetStringStatus, s)
     })
 }
 
@@ -815,3 +771,6 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
 pub unsafe extern "C" fn ancf_shell_fmi_test_panic(c: fmi2Component) -> fmi2Status {
     with(c, "ancf_shell_fmi_test_panic", |_| panic!("deliberate test panic"))
 }
+
+#[cfg(test)]
+mod tests;

@@ -66,19 +66,14 @@ impl Logger {
         Logger { sink, name, enabled: if logging_on { ALL_MASK } else { DEFAULT_MASK } }
     }
 
-    /// The instance name as given (for messages).
-    pub fn instance_name(&self) -> &str {
-        self.name.to_str().unwrap_or("?")
-    }
-
     /// Whether messages of `cat` are sent.
-    pub fn enabled(&self, cat: Cat) -> bool {
+    pub(crate) fn enabled(&self, cat: Cat) -> bool {
         self.enabled & (1 << cat as u32) != 0
     }
 
     /// `fmi2SetDebugLogging`: with no categories, all on (`on`) or back to the status categories
     /// only; otherwise switches the named ones. Unknown names give an error message.
-    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
+    pub(crate) fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
         if categories.is_empty() {
             self.enabled = if on { ALL_MASK } else { DEFAULT_MASK };
             return Ok(());
@@ -103,7 +98,7 @@ impl Logger {
     }
 
     /// Sends `msg` if `cat` is enabled.
-    pub fn log(&self, status: fmi2Status, cat: Cat, msg: &str) {
+    pub(crate) fn log(&self, status: fmi2Status, cat: Cat, msg: &str) {
         if !self.enabled(cat) {
             return;
         }
@@ -124,7 +119,7 @@ impl Logger {
 
 /// Escapes a message for a printf-formatting master: `%` -> `%%`, `#` -> `##`, no NULs,
 /// at most ~2000 bytes (cut at a character boundary).
-pub fn escape(msg: &str) -> String {
+fn escape(msg: &str) -> String {
     let mut o = String::with_capacity(msg.len() + 8);
     for c in msg.chars() {
         if o.len() > 1990 {

@@ -1,19 +1,37 @@
-//! The FMI 2.0 Co-Simulation layer: the C ABI of the `cdylib` (`ffi`), the instance state
-//! machine around a `Simulation` (`instance`), the variable table generated from the scene
-//! (`vars`) that both writes `modelDescription.xml` (`xml`) and answers get/set calls, the
-//! master's logger (`logger`), resource-URI decoding (`uri`) and serialized FMU states
-//! (`state`). User documentation: docs/fmi.md.
+//! The FMI 2.0 Co-Simulation layer. User documentation: docs/fmi.md.
+//!
+//! - `ffi`: the C ABI of the `cdylib` (pointer checks, the panic boundary, the registry of live
+//!   instances), calling
+//! - `instance`: one FMU instance, which composes
+//!   - `machine`: the modes, the one allowed-state table and the transitions, and
+//!   - `adapter`: the model side (parameters -> scene -> `Simulation`, inputs, outputs, steps,
+//!     FMU-state glue),
+//!   - with `state` (the serialized FMU-state format) and `logger` (the master's logger);
+//! - `vars`: the variable table generated from the scene, which both writes
+//!   `modelDescription.xml` (`xml`) and answers get/set calls;
+//! - `types` (the C types), `uri` (resource locations), `hash` (SHA-256).
+//!
+//! Imports (one way; no two modules import each other): `ffi` -> `instance`, `machine`,
+//! `logger`, `uri`; `instance` -> `adapter`, `machine`, `state`, `logger`, `vars`; `state` ->
+//! `adapter`, `machine`, `hash`; `adapter` -> `machine`, `vars`, `xml`, `logger`; `xml` ->
+//! `vars`, `logger`, `hash`; `types` is used throughout. `machine`, `vars`, `types`, `uri` and
+//! `hash` import nothing of this layer. The model side of the crate (scene, model, simulation)
+//! is used by `adapter` and `vars`, and named as a type by `instance`, `state` and `xml`.
 
+mod adapter;
 pub mod ffi;
-pub mod hash;
-pub mod instance;
-pub mod logger;
-pub mod state;
+pub(crate) mod hash;
+mod instance;
+pub(crate) mod logger;
+mod machine;
+pub(crate) mod state;
 pub mod types;
-pub mod uri;
+mod uri;
 pub mod vars;
 pub mod xml;
 
-pub use instance::{describe, Instance, Mode, Snapshot};
-pub use logger::{Logger, Sink, LOG_CATEGORIES};
+pub use adapter::{describe, Snapshot};
+pub use instance::{Instance, InstantiateError};
+pub use logger::{Logger, Sink};
+pub use machine::Mode;
 pub use vars::Table;

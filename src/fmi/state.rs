@@ -12,13 +12,14 @@
 //! ```
 //! Doubles are stored as their IEEE-754 bits, so a restored state is bit-identical.
 
-use super::instance::{Mode, Run, SimSnapshot, Snapshot};
+use super::adapter::{Run, SimSnapshot, Snapshot};
+use super::machine::Mode;
 use crate::simulation::State;
 
-pub const MAGIC: &[u8; 12] = b"ANCFSHELLFMU";
-pub const FORMAT_VERSION: u32 = 2;
+pub(crate) const MAGIC: &[u8; 12] = b"ANCFSHELLFMU";
+pub(crate) const FORMAT_VERSION: u32 = 2;
 /// The largest step or iteration count a state may hold.
-pub const MAX_COUNT: u64 = 1 << 53;
+const MAX_COUNT: u64 = 1 << 53;
 
 struct W(Vec<u8>);
 
@@ -103,8 +104,18 @@ impl<'a> Rd<'a> {
 }
 
 fn put_snapshot(w: &mut W, s: &Snapshot) {
-    let r = &s.run;
-    w.u8(r.mode as u8);
+    w.u8(s.mode as u8);
+    put_run(w, &s.run);
+    match &s.sim {
+        Some(ss) => {
+            w.u8(1);
+            put_sim(w, ss);
+        }
+        None => w.u8(0),
+    }
+}
+
+fn put_run(w: &mut W, r: &Run) {
     w.u8(r.setup_done as u8);
     w.f64(r.start_time);
     w.opt(r.stop_time);
@@ -121,145 +132,134 @@ fn put_snapshot(w: &mut W, s: &Snapshot) {
         }
         None => w.u8(0),
     }
-    match &s.sim {
-        Some(ss) => {
-            w.u8(1);
-            let st = &ss.state;
-            w.f64(st.t);
-            w.vec(&st.x);
-            w.vec(&st.v);
-            w.vec(&st.a);
-            w.u64(st.eas.len() as u64);
-            for e in &st.eas {
-                for &x in e {
-                    w.f64(x);
-                }
-            }
-            w.vec(&st.prev_force);
-            w.vec(&st.reactions);
-            w.f64(st.strain_energy);
-            w.vec(&st.inputs);
-            w.vec(&st.inputs_prev);
-            w.f64(st.h_next);
-            w.u64(st.good_steps as u64);
-            for c in ss.counters {
-                w.u64(c);
-            }
+}
+
+fn put_sim(w: &mut W, ss: &SimSnapshot) {
+    let st = &ss.state;
+    w.f64(st.t);
+    w.vec(&st.x);
+    w.vec(&st.v);
+    w.vec(&st.a);
+    w.u64(st.eas.len() as u64);
+    for e in &st.eas {
+        for &x in e {
+            w.f64(x);
         }
-        None => w.u8(0),
+    }
+    w.vec(&st.prev_force);
+    w.vec(&st.reactions);
+    w.f64(st.strain_energy);
+    w.vec(&st.inputs);
+    w.vec(&st.inputs_prev);
+    w.f64(st.h_next);
+    w.u64(st.good_steps as u64);
+    for c in ss.counters {
+        w.u64(c);
     }
 }
 
+/// Reads a snapshot and checks what the FMU never saves (non-finite values, inconsistent
+/// records); every read is checked against the length of the data.
 fn get_snapshot(r: &mut Rd) -> Result<Snapshot, String> {
     let mode = r.u8()?;
     let mode = Mode::from_u8(mode).ok_or_else(|| format!("corrupted state: mode {mode}"))?;
-    let setup_done = r.bool()?;
-    let start_time = r.f64()?;
-    let stop_time = r.opt()?;
-    let params = r.vec()?;
+    let run = get_run(r)?;
+    let sim = if r.bool()? { Some(get_sim(r)?) } else { None };
+    check_run(&run)?;
+    if let Some(ss) = &sim {
+        check_sim(&ss.state)?;
+    }
+    Ok(Snapshot { mode, run, sim })
+}
+
+fn get_run(r: &mut Rd) -> Result<Run, String> {
+    Ok(Run {
+        setup_done: r.bool()?,
+        start_time: r.f64()?,
+        stop_time: r.opt()?,
+        params: r.vec()?,
+        inputs: r.vec()?,
+        static_time: r.f64()?,
+        last_successful_time: r.f64()?,
+        terminated: r.bool()?,
+        prepared: if r.bool()? { Some((r.vec()?, r.vec()?)) } else { None },
+    })
+}
+
+fn get_sim(r: &mut Rd) -> Result<SimSnapshot, String> {
+    let t = r.f64()?;
+    let x = r.vec()?;
+    let v = r.vec()?;
+    let a = r.vec()?;
+    let n = r.len(40)?;
+    let mut eas = Vec::with_capacity(n);
+    for _ in 0..n {
+        let mut e = [0.0; 5];
+        for x in &mut e {
+            *x = r.f64()?;
+        }
+        eas.push(e);
+    }
+    let prev_force = r.vec()?;
+    let reactions = r.vec()?;
+    let strain_energy = r.f64()?;
     let inputs = r.vec()?;
-    let static_time = r.f64()?;
-    let last_successful_time = r.f64()?;
-    let terminated = r.bool()?;
-    let prepared = if r.bool()? { Some((r.vec()?, r.vec()?)) } else { None };
-    let sim = if r.bool()? {
-        let t = r.f64()?;
-        let x = r.vec()?;
-        let v = r.vec()?;
-        let a = r.vec()?;
-        let n = r.len(40)?;
-        let mut eas = Vec::with_capacity(n);
-        for _ in 0..n {
-            let mut e = [0.0; 5];
-            for x in &mut e {
-                *x = r.f64()?;
-            }
-            eas.push(e);
-        }
-        let prev_force = r.vec()?;
-        let reactions = r.vec()?;
-        let strain_energy = r.f64()?;
-        let s_inputs = r.vec()?;
-        let inputs_prev = r.vec()?;
-        let h_next = r.f64()?;
-        let good_steps = r.u64()?;
-        let mut counters = [0u64; 5];
-        for c in &mut counters {
-            *c = r.u64()?;
-        }
-        // counts the solver increments: no run gets near 2^53 (an overflow would panic or wrap)
-        if good_steps > MAX_COUNT || counters.iter().any(|&c| c > MAX_COUNT) {
-            return Err(format!("corrupted state: a step or iteration count above {MAX_COUNT}"));
-        }
-        let good_steps = good_steps as usize;
-        Some(SimSnapshot {
-            state: State {
-                t,
-                x,
-                v,
-                a,
-                eas,
-                prev_force,
-                reactions,
-                strain_energy,
-                inputs: s_inputs,
-                inputs_prev,
-                h_next,
-                good_steps,
-            },
-            counters,
-        })
-    } else {
-        None
-    };
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-    let all_finite = finite(&[start_time, static_time, last_successful_time])
-        && stop_time.is_none_or(f64::is_finite)
-        && finite(&params)
-        && finite(&inputs)
-        && prepared.as_ref().is_none_or(|(p, i)| finite(p) && finite(i));
+    let inputs_prev = r.vec()?;
+    let h_next = r.f64()?;
+    let good_steps = r.u64()?;
+    let mut counters = [0u64; 5];
+    for c in &mut counters {
+        *c = r.u64()?;
+    }
+    // counts the solver increments: no run gets near 2^53 (an overflow would panic or wrap)
+    if good_steps > MAX_COUNT || counters.iter().any(|&c| c > MAX_COUNT) {
+        return Err(format!("corrupted state: a step or iteration count above {MAX_COUNT}"));
+    }
+    let good_steps = good_steps as usize;
+    let state =
+        State { t, x, v, a, eas, prev_force, reactions, strain_energy, inputs, inputs_prev, h_next, good_steps };
+    Ok(SimSnapshot { state, counters })
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn check_run(run: &Run) -> Result<(), String> {
+    let all_finite = finite(&[run.start_time, run.static_time, run.last_successful_time])
+        && run.stop_time.is_none_or(f64::is_finite)
+        && finite(&run.params)
+        && finite(&run.inputs)
+        && run.prepared.as_ref().is_none_or(|(p, i)| finite(p) && finite(i));
     if !all_finite {
         return Err("corrupted state: non-finite time, parameter or input".into());
     }
     // the preparation record holds the values the simulation was built with: as many as there are
-    if prepared.as_ref().is_some_and(|(p, i)| p.len() != params.len() || i.len() != inputs.len()) {
+    if run.prepared.as_ref().is_some_and(|(p, i)| p.len() != run.params.len() || i.len() != run.inputs.len()) {
         return Err("corrupted state: the preparation record has another number of parameters or inputs".into());
     }
-    // The FMU never saves a non-finite simulation value (a step that produces one is rolled
-    // back): restored, it would give non-finite outputs with fmi2OK.
-    if let Some(ss) = &sim {
-        let st = &ss.state;
-        let ok = finite(&[st.t, st.strain_energy, st.h_next])
-            && [&st.x, &st.v, &st.a, &st.prev_force, &st.reactions, &st.inputs, &st.inputs_prev]
-                .iter()
-                .all(|v| finite(v))
-            && st.eas.iter().all(|e| finite(e));
-        if !ok {
-            return Err("corrupted state: non-finite simulation value (time, coordinates, forces or step size)".into());
-        }
-        // the next internal step: a step of zero (or less) would never reach the end of the
-        // communication step
-        if st.h_next <= 0.0 {
-            return Err(format!("corrupted state: next step size {} is not > 0", st.h_next));
-        }
+    Ok(())
+}
+
+/// The FMU never saves a non-finite simulation value (a step that produces one is rolled
+/// back): restored, it would give non-finite outputs with fmi2OK.
+fn check_sim(st: &State) -> Result<(), String> {
+    let ok = finite(&[st.t, st.strain_energy, st.h_next])
+        && [&st.x, &st.v, &st.a, &st.prev_force, &st.reactions, &st.inputs, &st.inputs_prev].iter().all(|v| finite(v))
+        && st.eas.iter().all(|e| finite(e));
+    if !ok {
+        return Err("corrupted state: non-finite simulation value (time, coordinates, forces or step size)".into());
     }
-    let run = Run {
-        mode,
-        setup_done,
-        start_time,
-        stop_time,
-        params,
-        inputs,
-        static_time,
-        last_successful_time,
-        terminated,
-        prepared,
-    };
-    Ok(Snapshot { run, sim })
+    // the next internal step: a step of zero (or less) would never reach the end of the
+    // communication step
+    if st.h_next <= 0.0 {
+        return Err(format!("corrupted state: next step size {} is not > 0", st.h_next));
+    }
+    Ok(())
 }
 
 /// Serializes a snapshot for an FMU with GUID `guid`.
-pub fn encode(s: &Snapshot, guid: &str) -> Vec<u8> {
+pub(crate) fn encode(s: &Snapshot, guid: &str) -> Vec<u8> {
     let mut w = W(Vec::new());
     w.0.extend_from_slice(MAGIC);
     w.u32(FORMAT_VERSION);
@@ -275,7 +275,7 @@ pub fn encode(s: &Snapshot, guid: &str) -> Vec<u8> {
 }
 
 /// Checks and decodes serialized bytes; `guid` is the restoring FMU's.
-pub fn decode(b: &[u8], guid: &str) -> Result<Snapshot, String> {
+pub(crate) fn decode(b: &[u8], guid: &str) -> Result<Snapshot, String> {
     if b.len() < 12 + 4 + 8 + 4 + 32 {
         return Err(format!("{} bytes are too few for a serialized FMU state", b.len()));
     }

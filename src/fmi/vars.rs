@@ -6,7 +6,7 @@
 //! base types.
 
 use crate::model::{InputKind, Model};
-use crate::scene::{AnalysisSpec, MaterialSpec, Quantity, Scene};
+use crate::scene::{AnalysisSpec, DynamicSpec, MaterialSpec, Quantity, Scene, StaticSpec};
 
 /// Causality of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -104,7 +104,7 @@ pub struct Param {
 }
 
 /// A unit: name, SI base-unit exponents (kg, m, s, rad) and factor.
-pub struct UnitDef {
+pub(crate) struct UnitDef {
     pub name: &'static str,
     pub kg: i32,
     pub m: i32,
@@ -114,7 +114,7 @@ pub struct UnitDef {
 }
 
 /// Every unit a table may use.
-pub const UNITS: &[UnitDef] = &[
+const UNITS: &[UnitDef] = &[
     UnitDef { name: "s", kg: 0, m: 0, s: 1, rad: 0, factor: 1.0 },
     UnitDef { name: "m", kg: 0, m: 1, s: 0, rad: 0, factor: 1.0 },
     UnitDef { name: "m/s", kg: 0, m: 1, s: -1, rad: 0, factor: 1.0 },
@@ -171,7 +171,7 @@ fn is_reserved(s: &str) -> bool {
 }
 
 /// A segment of a structured name: kept if it is an identifier, quoted (`'...'`) otherwise.
-pub fn segment(s: &str) -> String {
+fn segment(s: &str) -> String {
     if plain_segment(s) {
         return s.to_string();
     }
@@ -192,7 +192,7 @@ pub fn segment(s: &str) -> String {
 }
 
 /// A scene-given name (output or input, dots separate levels) as a structured FMI name.
-pub fn structured(name: &str) -> String {
+fn structured(name: &str) -> String {
     name.split('.').map(segment).collect::<Vec<_>>().join(".")
 }
 
@@ -250,91 +250,70 @@ fn key(s: &str) -> String {
 fn candidates(scene: &Scene) -> Vec<Candidate> {
     let mut c = Vec::new();
     for (mname, m) in &scene.materials {
-        let seg = segment(mname);
-        let base = format!("/materials/{}", key(mname));
-        match m {
-            MaterialSpec::Isotropic { e, nu, rho } => {
-                let p = format!("{base}/isotropic");
-                c.push(real(
-                    format!("materials.{seg}.E"),
-                    format!("{p}/E"),
-                    *e,
-                    Some("Pa"),
-                    format!("Young's modulus of material {mname}"),
-                ));
-                c.push(real(
-                    format!("materials.{seg}.nu"),
-                    format!("{p}/nu"),
-                    *nu,
-                    None,
-                    format!("Poisson ratio of material {mname}"),
-                ));
-                c.push(real(
-                    format!("materials.{seg}.rho"),
-                    format!("{p}/rho"),
-                    *rho,
-                    Some("kg/m3"),
-                    format!("density of material {mname}"),
-                ));
-            }
-            MaterialSpec::Orthotropic { e, nu, g, rho } => {
-                let p = format!("{base}/orthotropic");
-                let en = ["Ex", "Ey", "Ez"];
-                let nn = ["nu_xy", "nu_xz", "nu_yz"];
-                let gn = ["G_xy", "G_xz", "G_yz"];
-                for k in 0..3 {
-                    c.push(real(
-                        format!("materials.{seg}.E[{}]", k + 1),
-                        format!("{p}/E/{k}"),
-                        e[k],
-                        Some("Pa"),
-                        format!("{} of material {mname}", en[k]),
-                    ));
-                }
-                for k in 0..3 {
-                    c.push(real(
-                        format!("materials.{seg}.nu[{}]", k + 1),
-                        format!("{p}/nu/{k}"),
-                        nu[k],
-                        None,
-                        format!("{} of material {mname}", nn[k]),
-                    ));
-                }
-                for k in 0..3 {
-                    c.push(real(
-                        format!("materials.{seg}.G[{}]", k + 1),
-                        format!("{p}/G/{k}"),
-                        g[k],
-                        Some("Pa"),
-                        format!("{} of material {mname}", gn[k]),
-                    ));
-                }
-                c.push(real(
-                    format!("materials.{seg}.rho"),
-                    format!("{p}/rho"),
-                    *rho,
-                    Some("kg/m3"),
-                    format!("density of material {mname}"),
-                ));
-            }
-        }
+        material_params(&mut c, mname, m);
     }
     for (i, l) in scene.layers.iter().enumerate() {
+        let n = i + 1;
+        let thickness = format!("thickness of layer {n}");
         c.push(real(
-            format!("layers[{}].thickness", i + 1),
+            format!("layers[{n}].thickness"),
             format!("/layers/{i}/thickness"),
             l.thickness,
             Some("m"),
-            format!("thickness of layer {}", i + 1),
+            thickness,
         ));
-        c.push(real(
-            format!("layers[{}].angle", i + 1),
-            format!("/layers/{i}/angle_deg"),
-            l.angle_deg,
-            Some("deg"),
-            format!("fiber angle of layer {} about the normal", i + 1),
-        ));
+        let angle = format!("fiber angle of layer {n} about the normal");
+        c.push(real(format!("layers[{n}].angle"), format!("/layers/{i}/angle_deg"), l.angle_deg, Some("deg"), angle));
     }
+    global_params(&mut c, scene);
+    attachment_params(&mut c, scene);
+    match &scene.analysis {
+        AnalysisSpec::Dynamic(d) => dynamic_params(&mut c, d),
+        AnalysisSpec::Static(s) => static_params(&mut c, s),
+    }
+    c
+}
+
+/// The constants of material `mname`: E, nu, rho (isotropic) or E[1..3], nu[1..3], G[1..3], rho.
+fn material_params(c: &mut Vec<Candidate>, mname: &str, m: &MaterialSpec) {
+    let seg = segment(mname);
+    let base = format!("/materials/{}", key(mname));
+    let (p, rho) = match m {
+        MaterialSpec::Isotropic { e, nu, rho } => {
+            let p = format!("{base}/isotropic");
+            let young = format!("Young's modulus of material {mname}");
+            c.push(real(format!("materials.{seg}.E"), format!("{p}/E"), *e, Some("Pa"), young));
+            let poisson = format!("Poisson ratio of material {mname}");
+            c.push(real(format!("materials.{seg}.nu"), format!("{p}/nu"), *nu, None, poisson));
+            (p, *rho)
+        }
+        MaterialSpec::Orthotropic { e, nu, g, rho } => {
+            let p = format!("{base}/orthotropic");
+            let groups = [
+                ("E", e, ["Ex", "Ey", "Ez"], Some("Pa")),
+                ("nu", nu, ["nu_xy", "nu_xz", "nu_yz"], None),
+                ("G", g, ["G_xy", "G_xz", "G_yz"], Some("Pa")),
+            ];
+            for (field, values, what, unit) in groups {
+                for k in 0..3 {
+                    c.push(real(
+                        format!("materials.{seg}.{field}[{}]", k + 1),
+                        format!("{p}/{field}/{k}"),
+                        values[k],
+                        unit,
+                        format!("{} of material {mname}", what[k]),
+                    ));
+                }
+            }
+            (p, *rho)
+        }
+    };
+    let density = format!("density of material {mname}");
+    c.push(real(format!("materials.{seg}.rho"), format!("{p}/rho"), rho, Some("kg/m3"), density));
+}
+
+/// Structural damping, gravity and the tunable `load_scale`.
+fn global_params(c: &mut Vec<Candidate>, scene: &Scene) {
     c.push(real(
         "structural_damping".into(),
         "/structural_damping".into(),
@@ -360,6 +339,10 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
         variability: Variability::Tunable,
         description: "factor on the scene's own loads (not gravity, not the inputs); tunable".into(),
     });
+}
+
+/// Point masses and springs.
+fn attachment_params(c: &mut Vec<Candidate>, scene: &Scene) {
     for (i, m) in scene.point_masses.iter().enumerate() {
         c.push(real(
             format!("point_masses[{}].mass", i + 1),
@@ -370,102 +353,96 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
         ));
     }
     for (i, s) in scene.springs.iter().enumerate() {
-        for k in 0..3 {
-            c.push(real(
-                format!("springs[{}].stiffness[{}]", i + 1, k + 1),
-                format!("/springs/{i}/stiffness/{k}"),
-                s.stiffness[k],
-                Some("N/m"),
-                format!("spring stiffness on set {}, axis {}", s.set, k + 1),
-            ));
-        }
-        for k in 0..3 {
-            c.push(real(
-                format!("springs[{}].damping[{}]", i + 1, k + 1),
-                format!("/springs/{i}/damping/{k}"),
-                s.damping[k],
-                Some("N.s/m"),
-                format!("spring damping on set {}, axis {}", s.set, k + 1),
-            ));
+        for (field, values, unit) in [("stiffness", &s.stiffness, "N/m"), ("damping", &s.damping, "N.s/m")] {
+            for k in 0..3 {
+                c.push(real(
+                    format!("springs[{}].{field}[{}]", i + 1, k + 1),
+                    format!("/springs/{i}/{field}/{k}"),
+                    values[k],
+                    Some(unit),
+                    format!("spring {field} on set {}, axis {}", s.set, k + 1),
+                ));
+            }
         }
     }
-    match &scene.analysis {
-        AnalysisSpec::Dynamic(d) => {
-            let p = "/analysis/dynamic";
-            let it = &d.integrator;
-            c.push(real(
-                "analysis.dt".into(),
-                format!("{p}/dt"),
-                d.dt,
-                Some("s"),
-                "internal (largest) time step of the integrator".into(),
-            ));
-            c.push(real(
-                "analysis.alpha".into(),
-                format!("{p}/integrator/alpha"),
-                it.alpha,
-                None,
-                "HHT alpha in [-1/3, 0]".into(),
-            ));
-            c.push(real(
-                "analysis.reltol".into(),
-                format!("{p}/integrator/reltol"),
-                it.reltol,
-                None,
-                "Newton relative tolerance".into(),
-            ));
-            c.push(real(
-                "analysis.abstol".into(),
-                format!("{p}/integrator/abstol"),
-                it.abstol,
-                None,
-                "Newton absolute tolerance (residual N, acceleration correction m/s2)".into(),
-            ));
-            c.push(integer(
-                "analysis.max_iterations".into(),
-                format!("{p}/integrator/max_iterations"),
-                it.max_iterations,
-                "Newton iterations per step before a cut-back".into(),
-            ));
-            c.push(real(
-                "analysis.min_step".into(),
-                format!("{p}/integrator/min_step"),
-                it.min_step,
-                Some("s"),
-                "smallest step the cut-back may reach".into(),
-            ));
-        }
-        AnalysisSpec::Static(s) => {
-            let p = "/analysis/static";
-            c.push(integer(
-                "analysis.load_steps".into(),
-                format!("{p}/load_steps"),
-                s.load_steps,
-                "number of load increments".into(),
-            ));
-            c.push(integer(
-                "analysis.max_iterations".into(),
-                format!("{p}/max_iterations"),
-                s.max_iterations,
-                "Newton iterations per increment".into(),
-            ));
-            c.push(real(
-                "analysis.tolerance".into(),
-                format!("{p}/tolerance"),
-                s.tolerance,
-                None,
-                "relative residual tolerance".into(),
-            ));
-            c.push(real(
-                "analysis.min_increment".into(),
-                format!("{p}/min_increment"),
-                s.min_increment,
-                None,
-                "smallest load increment of the cut-back".into(),
-            ));
-        }
-    }
-    c
+}
+
+/// The integrator's internal step and Newton settings.
+fn dynamic_params(c: &mut Vec<Candidate>, d: &DynamicSpec) {
+    let p = "/analysis/dynamic";
+    let it = &d.integrator;
+    c.push(real(
+        "analysis.dt".into(),
+        format!("{p}/dt"),
+        d.dt,
+        Some("s"),
+        "internal (largest) time step of the integrator".into(),
+    ));
+    c.push(real(
+        "analysis.alpha".into(),
+        format!("{p}/integrator/alpha"),
+        it.alpha,
+        None,
+        "HHT alpha in [-1/3, 0]".into(),
+    ));
+    c.push(real(
+        "analysis.reltol".into(),
+        format!("{p}/integrator/reltol"),
+        it.reltol,
+        None,
+        "Newton relative tolerance".into(),
+    ));
+    c.push(real(
+        "analysis.abstol".into(),
+        format!("{p}/integrator/abstol"),
+        it.abstol,
+        None,
+        "Newton absolute tolerance (residual N, acceleration correction m/s2)".into(),
+    ));
+    c.push(integer(
+        "analysis.max_iterations".into(),
+        format!("{p}/integrator/max_iterations"),
+        it.max_iterations,
+        "Newton iterations per step before a cut-back".into(),
+    ));
+    c.push(real(
+        "analysis.min_step".into(),
+        format!("{p}/integrator/min_step"),
+        it.min_step,
+        Some("s"),
+        "smallest step the cut-back may reach".into(),
+    ));
+}
+
+/// The load stepping settings.
+fn static_params(c: &mut Vec<Candidate>, s: &StaticSpec) {
+    let p = "/analysis/static";
+    c.push(integer(
+        "analysis.load_steps".into(),
+        format!("{p}/load_steps"),
+        s.load_steps,
+        "number of load increments".into(),
+    ));
+    c.push(integer(
+        "analysis.max_iterations".into(),
+        format!("{p}/max_iterations"),
+        s.max_iterations,
+        "Newton iterations per increment".into(),
+    ));
+    c.push(real(
+        "analysis.tolerance".into(),
+        format!("{p}/tolerance"),
+        s.tolerance,
+        None,
+        "relative residual tolerance".into(),
+    ));
+    c.push(real(
+        "analysis.min_increment".into(),
+        format!("{p}/min_increment"),
+        s.min_increment,
+        None,
+        "smallest load increment of the cut-back".into(),
+    ));
 }
 
 fn output_unit(q: Quantity) -> Option<&'static str> {
@@ -488,35 +465,81 @@ fn input_unit(k: InputKind) -> &'static str {
     }
 }
 
+/// Whether selector `sel` of `fmi.parameters` (an exact name, or a prefix with `*`) selects `name`.
+fn selects(sel: &str, name: &str) -> bool {
+    match sel.strip_suffix('*') {
+        Some(prefix) => name.starts_with(prefix),
+        None => name == sel,
+    }
+}
+
+/// The parameters the scene exposes (`fmi.parameters`; empty: all). A selector that selects
+/// nothing is an error.
+fn chosen(scene: &Scene, all: Vec<Candidate>) -> Result<Vec<Candidate>, TableError> {
+    let selectors = &scene.fmi.parameters;
+    if selectors.is_empty() {
+        return Ok(all);
+    }
+    for (i, sel) in selectors.iter().enumerate() {
+        if !all.iter().any(|c| selects(sel, &c.name)) {
+            let names: Vec<&str> = all.iter().map(|c| c.name.as_str()).collect();
+            return Err(TableError(format!(
+                "scene field `fmi.parameters.{i}`: '{sel}' selects no parameter of this scene (it has: {})",
+                names.join(", ")
+            )));
+        }
+    }
+    Ok(all.into_iter().filter(|c| selectors.iter().any(|sel| selects(sel, &c.name))).collect())
+}
+
+fn input_description(kind: InputKind) -> &'static str {
+    match kind {
+        InputKind::Force => "force added to a nodal load (zero-order hold over each step)",
+        InputKind::Moment => "moment added to a nodal couple (zero-order hold over each step)",
+        InputKind::Translation => "translation added to a prescribed motion (linear over each step)",
+        InputKind::Angle => "angle added to a prescribed rotation (linear over each step)",
+    }
+}
+
+/// "quantity of node set S, component" for output `i` of the scene.
+fn output_description(scene: &Scene, i: usize, q: Quantity) -> String {
+    let q = format!("{q:?}").to_lowercase();
+    let spec = scene.outputs.get(i);
+    let of = match spec {
+        Some(s) if s.set.is_some() => format!(" of node set {}", s.set.as_deref().unwrap_or("")),
+        Some(s) if s.constraint.is_some() => format!(" of constraint {}", s.constraint.as_deref().unwrap_or("")),
+        _ => String::new(),
+    };
+    let comp = spec.and_then(|s| s.component.as_deref()).map(|c| format!(", {c}")).unwrap_or_default();
+    format!("{q}{of}{comp}")
+}
+
+/// A variable of type Real; `vr` is given when it is added to the table.
+fn real_var(
+    name: String,
+    causality: Causality,
+    start: Option<f64>,
+    unit: Option<&'static str>,
+    description: String,
+    role: Role,
+) -> Variable {
+    Variable {
+        name,
+        vr: 0,
+        ty: VarType::Real,
+        causality,
+        variability: Variability::Continuous,
+        start,
+        unit,
+        description,
+        role,
+    }
+}
+
 impl Table {
     /// Builds the table of a validated scene and its model.
     pub fn new(scene: &Scene, model: &Model) -> Result<Table, TableError> {
-        let all = candidates(scene);
-        let chosen: Vec<Candidate> = if scene.fmi.parameters.is_empty() {
-            all
-        } else {
-            for (i, sel) in scene.fmi.parameters.iter().enumerate() {
-                let hit = all.iter().any(|c| match sel.strip_suffix('*') {
-                    Some(prefix) => c.name.starts_with(prefix),
-                    None => &c.name == sel,
-                });
-                if !hit {
-                    let names: Vec<&str> = all.iter().map(|c| c.name.as_str()).collect();
-                    return Err(TableError(format!(
-                        "scene field `fmi.parameters.{i}`: '{sel}' selects no parameter of this scene (it has: {})",
-                        names.join(", ")
-                    )));
-                }
-            }
-            all.into_iter()
-                .filter(|c| {
-                    scene.fmi.parameters.iter().any(|sel| match sel.strip_suffix('*') {
-                        Some(prefix) => c.name.starts_with(prefix),
-                        None => &c.name == sel,
-                    })
-                })
-                .collect()
-        };
+        let chosen = chosen(scene, candidates(scene))?;
         let (is_static, stop_time, step_size) = match &scene.analysis {
             AnalysisSpec::Dynamic(d) => (false, d.t_end, scene.fmi.step_size.or(d.output_interval).unwrap_or(d.dt)),
             AnalysisSpec::Static(_) => (true, 1.0, scene.fmi.step_size.unwrap_or(0.1)),
@@ -533,115 +556,57 @@ impl Table {
             stop_time,
             step_size,
         };
-        let push = |t: &mut Table, v: Variable| -> Result<usize, TableError> {
-            if let Some(o) = t.vars.iter().find(|o| o.name == v.name) {
-                return Err(TableError(format!(
-                    "two FMU variables would be named '{}' ({} and {}): rename the scene's input or output",
-                    v.name,
-                    o.causality.as_str(),
-                    v.causality.as_str()
-                )));
-            }
-            let mut v = v;
-            v.vr = t.vars.len() as u32;
-            t.vars.push(v);
-            Ok(t.vars.len() - 1)
-        };
-        push(
-            &mut t,
-            Variable {
-                name: "time".into(),
-                vr: 0,
-                ty: VarType::Real,
-                causality: Causality::Independent,
-                variability: Variability::Continuous,
-                start: None,
-                unit: Some("s"),
-                description: if is_static {
-                    "simulation time (the static solution holds for all times)".into()
-                } else {
-                    "simulation time".into()
-                },
-                role: Role::Time,
-            },
-        )?;
+        let time =
+            if is_static { "simulation time (the static solution holds for all times)" } else { "simulation time" };
+        t.push(real_var("time".into(), Causality::Independent, None, Some("s"), time.into(), Role::Time))?;
         for c in chosen {
             if !c.start.is_finite() {
                 return Err(TableError(format!("parameter {} has a non-finite value {}", c.name, c.start)));
             }
-            let pi = t.params.len();
-            let var = push(
-                &mut t,
-                Variable {
-                    name: c.name,
-                    vr: 0,
-                    ty: c.ty,
-                    causality: Causality::Parameter,
-                    variability: c.variability,
-                    start: Some(c.start),
-                    unit: c.unit,
-                    description: c.description,
-                    role: Role::Param(pi),
-                },
-            )?;
+            let role = Role::Param(t.params.len());
+            let var = t.push(Variable {
+                name: c.name,
+                vr: 0,
+                ty: c.ty,
+                causality: Causality::Parameter,
+                variability: c.variability,
+                start: Some(c.start),
+                unit: c.unit,
+                description: c.description,
+                role,
+            })?;
             t.params.push(Param { var, target: c.target, start: c.start });
         }
         for (i, name) in model.inputs.iter().enumerate() {
             let kind = model.input_kinds[i];
-            let var = push(
-                &mut t,
-                Variable {
-                    name: structured(name),
-                    vr: 0,
-                    ty: VarType::Real,
-                    causality: Causality::Input,
-                    variability: Variability::Continuous,
-                    start: Some(0.0),
-                    unit: Some(input_unit(kind)),
-                    description: match kind {
-                        InputKind::Force => "force added to a nodal load (zero-order hold over each step)".into(),
-                        InputKind::Moment => "moment added to a nodal couple (zero-order hold over each step)".into(),
-                        InputKind::Translation => {
-                            "translation added to a prescribed motion (linear over each step)".into()
-                        }
-                        InputKind::Angle => "angle added to a prescribed rotation (linear over each step)".into(),
-                    },
-                    role: Role::Input(i),
-                },
-            )?;
+            let (unit, description) = (Some(input_unit(kind)), input_description(kind).into());
+            let var =
+                t.push(real_var(structured(name), Causality::Input, Some(0.0), unit, description, Role::Input(i)))?;
             t.inputs.push(var);
         }
         for (i, o) in model.outputs.iter().enumerate() {
-            let var = push(
-                &mut t,
-                Variable {
-                    name: structured(&o.name),
-                    vr: 0,
-                    ty: VarType::Real,
-                    causality: Causality::Output,
-                    variability: Variability::Continuous,
-                    start: None,
-                    unit: output_unit(o.quantity),
-                    description: {
-                        let q = format!("{:?}", o.quantity).to_lowercase();
-                        let spec = scene.outputs.get(i);
-                        let of = match spec {
-                            Some(s) if s.set.is_some() => format!(" of node set {}", s.set.as_deref().unwrap_or("")),
-                            Some(s) if s.constraint.is_some() => {
-                                format!(" of constraint {}", s.constraint.as_deref().unwrap_or(""))
-                            }
-                            _ => String::new(),
-                        };
-                        let comp =
-                            spec.and_then(|s| s.component.as_deref()).map(|c| format!(", {c}")).unwrap_or_default();
-                        format!("{q}{of}{comp}")
-                    },
-                    role: Role::Output(i),
-                },
-            )?;
+            let description = output_description(scene, i, o.quantity);
+            let unit = output_unit(o.quantity);
+            let var =
+                t.push(real_var(structured(&o.name), Causality::Output, None, unit, description, Role::Output(i)))?;
             t.outputs.push(var);
         }
         Ok(t)
+    }
+
+    /// Adds `v` with the next value reference; names must be unique.
+    fn push(&mut self, mut v: Variable) -> Result<usize, TableError> {
+        if let Some(o) = self.vars.iter().find(|o| o.name == v.name) {
+            return Err(TableError(format!(
+                "two FMU variables would be named '{}' ({} and {}): rename the scene's input or output",
+                v.name,
+                o.causality.as_str(),
+                v.causality.as_str()
+            )));
+        }
+        v.vr = self.vars.len() as u32;
+        self.vars.push(v);
+        Ok(self.vars.len() - 1)
     }
 
     /// The variable with value reference `vr`.
@@ -655,7 +620,7 @@ impl Table {
     }
 
     /// The units the table uses, in `UNITS` order.
-    pub fn used_units(&self) -> Vec<&'static UnitDef> {
+    pub(crate) fn used_units(&self) -> Vec<&'static UnitDef> {
         UNITS.iter().filter(|u| self.vars.iter().any(|v| v.unit == Some(u.name))).collect()
     }
 }

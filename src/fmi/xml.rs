@@ -1,13 +1,13 @@
 //! `modelDescription.xml` written from the variable table, and the content-derived GUID.
 
-use super::vars::{Causality, Table, VarType, Variability};
-use super::LOG_CATEGORIES;
+use super::logger::LOG_CATEGORIES;
+use super::vars::{Causality, Table, VarType, Variability, Variable};
 use crate::scene::Scene;
 
 /// The GUID of an FMU: SHA-256 of the crate version and the scene's canonical JSON (sorted
 /// keys, shortest round-trip numbers), formatted as a UUID (version 8, "custom"). The binary
 /// recomputes it from the scene it finds in `resources/`, so XML, scene and library agree.
-pub fn guid(scene_json: &serde_json::Value) -> String {
+pub(crate) fn guid(scene_json: &serde_json::Value) -> String {
     let text = format!(
         "ancf-shell FMU {}\n{}",
         env!("CARGO_PKG_VERSION"),
@@ -49,17 +49,42 @@ pub fn esc(s: &str) -> String {
 }
 
 /// An xs:double that round-trips exactly (shortest representation).
-pub fn dbl(x: f64) -> String {
+fn dbl(x: f64) -> String {
     debug_assert!(x.is_finite());
     format!("{x:?}")
 }
 
 /// Writes the model description.
 pub fn model_description(scene: &Scene, table: &Table, guid: &str) -> String {
-    let id = model_identifier(scene);
-    let name = scene.name.clone().unwrap_or_else(|| id.clone());
     let mut x = String::new();
     x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    header(&mut x, scene, guid);
+    unit_definitions(&mut x, table);
+    x.push_str("  <LogCategories>\n");
+    for (n, d) in LOG_CATEGORIES {
+        x.push_str(&format!("    <Category name=\"{n}\" description=\"{}\"/>\n", esc(d)));
+    }
+    x.push_str("  </LogCategories>\n");
+    x.push_str(&format!(
+        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>\n",
+        dbl(table.stop_time),
+        dbl(table.step_size)
+    ));
+    x.push_str("  <ModelVariables>\n");
+    for (i, v) in table.vars.iter().enumerate() {
+        x.push_str(&format!("    <!-- index {} -->\n", i + 1));
+        scalar_variable(&mut x, v);
+    }
+    x.push_str("  </ModelVariables>\n");
+    model_structure(&mut x, table);
+    x.push_str("</fmiModelDescription>\n");
+    x
+}
+
+/// `<fmiModelDescription ...>` and `<CoSimulation .../>` (the capabilities).
+fn header(x: &mut String, scene: &Scene, guid: &str) {
+    let id = model_identifier(scene);
+    let name = scene.name.clone().unwrap_or_else(|| id.clone());
     x.push_str(&format!(
         "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  modelName=\"{}\"\n  guid=\"{}\"\n  description=\"{}\"\n  \
          version=\"{}\"\n  generationTool=\"ancf-shell {}\"\n  license=\"BSD-3-Clause\"\n  \
@@ -79,76 +104,74 @@ pub fn model_description(scene: &Scene, table: &Table, guid: &str) -> String {
          providesDirectionalDerivative=\"false\"/>\n",
         esc(&id)
     ));
+}
+
+/// `<UnitDefinitions>` of the units the table uses (none: no element).
+fn unit_definitions(x: &mut String, table: &Table) {
     let units = table.used_units();
-    if !units.is_empty() {
-        x.push_str("  <UnitDefinitions>\n");
-        for u in units {
-            let mut b = String::new();
-            for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("rad", u.rad)] {
-                if e != 0 {
-                    b.push_str(&format!(" {k}=\"{e}\""));
-                }
-            }
-            if u.factor != 1.0 {
-                b.push_str(&format!(" factor=\"{}\"", dbl(u.factor)));
-            }
-            x.push_str(&format!("    <Unit name=\"{}\">\n      <BaseUnit{b}/>\n    </Unit>\n", esc(u.name)));
-        }
-        x.push_str("  </UnitDefinitions>\n");
+    if units.is_empty() {
+        return;
     }
-    x.push_str("  <LogCategories>\n");
-    for (n, d) in LOG_CATEGORIES {
-        x.push_str(&format!("    <Category name=\"{n}\" description=\"{}\"/>\n", esc(d)));
-    }
-    x.push_str("  </LogCategories>\n");
-    x.push_str(&format!(
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>\n",
-        dbl(table.stop_time),
-        dbl(table.step_size)
-    ));
-    x.push_str("  <ModelVariables>\n");
-    for (i, v) in table.vars.iter().enumerate() {
-        x.push_str(&format!("    <!-- index {} -->\n", i + 1));
-        let mut a = format!(
-            "    <ScalarVariable name=\"{}\" valueReference=\"{}\" causality=\"{}\" variability=\"{}\"",
-            esc(&v.name),
-            v.vr,
-            v.causality.as_str(),
-            v.variability.as_str()
-        );
-        match (v.causality, v.variability) {
-            (Causality::Parameter, Variability::Fixed | Variability::Tunable) => a.push_str(" initial=\"exact\""),
-            (Causality::Output, _) => a.push_str(" initial=\"calculated\""),
-            _ => {}
-        }
-        if !v.description.is_empty() {
-            a.push_str(&format!(" description=\"{}\"", esc(&v.description)));
-        }
-        a.push_str(">\n");
-        let mut e = match v.ty {
-            VarType::Real => String::from("      <Real"),
-            VarType::Integer => String::from("      <Integer"),
-        };
-        if let Some(u) = v.unit {
-            if v.ty == VarType::Real {
-                e.push_str(&format!(" unit=\"{}\"", esc(u)));
+    x.push_str("  <UnitDefinitions>\n");
+    for u in units {
+        let mut b = String::new();
+        for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("rad", u.rad)] {
+            if e != 0 {
+                b.push_str(&format!(" {k}=\"{e}\""));
             }
         }
-        if let Some(s) = v.start {
-            match v.ty {
-                VarType::Real => e.push_str(&format!(" start=\"{}\"", dbl(s))),
-                VarType::Integer => e.push_str(&format!(" start=\"{}\"", s as i64)),
-            }
+        if u.factor != 1.0 {
+            b.push_str(&format!(" factor=\"{}\"", dbl(u.factor)));
         }
-        if v.ty == VarType::Integer {
-            e.push_str(" min=\"1\"");
-        }
-        e.push_str("/>\n");
-        x.push_str(&a);
-        x.push_str(&e);
-        x.push_str("    </ScalarVariable>\n");
+        x.push_str(&format!("    <Unit name=\"{}\">\n      <BaseUnit{b}/>\n    </Unit>\n", esc(u.name)));
     }
-    x.push_str("  </ModelVariables>\n");
+    x.push_str("  </UnitDefinitions>\n");
+}
+
+/// One `<ScalarVariable>` with its type element.
+fn scalar_variable(x: &mut String, v: &Variable) {
+    let mut a = format!(
+        "    <ScalarVariable name=\"{}\" valueReference=\"{}\" causality=\"{}\" variability=\"{}\"",
+        esc(&v.name),
+        v.vr,
+        v.causality.as_str(),
+        v.variability.as_str()
+    );
+    match (v.causality, v.variability) {
+        (Causality::Parameter, Variability::Fixed | Variability::Tunable) => a.push_str(" initial=\"exact\""),
+        (Causality::Output, _) => a.push_str(" initial=\"calculated\""),
+        _ => {}
+    }
+    if !v.description.is_empty() {
+        a.push_str(&format!(" description=\"{}\"", esc(&v.description)));
+    }
+    a.push_str(">\n");
+    let mut e = match v.ty {
+        VarType::Real => String::from("      <Real"),
+        VarType::Integer => String::from("      <Integer"),
+    };
+    if let Some(u) = v.unit {
+        if v.ty == VarType::Real {
+            e.push_str(&format!(" unit=\"{}\"", esc(u)));
+        }
+    }
+    if let Some(s) = v.start {
+        match v.ty {
+            VarType::Real => e.push_str(&format!(" start=\"{}\"", dbl(s))),
+            VarType::Integer => e.push_str(&format!(" start=\"{}\"", s as i64)),
+        }
+    }
+    if v.ty == VarType::Integer {
+        e.push_str(" min=\"1\"");
+    }
+    e.push_str("/>\n");
+    x.push_str(&a);
+    x.push_str(&e);
+    x.push_str("    </ScalarVariable>\n");
+}
+
+/// `<ModelStructure>`: the outputs, with no dependencies at communication points.
+fn model_structure(x: &mut String, table: &Table) {
     x.push_str("  <ModelStructure>\n");
     if !table.outputs.is_empty() {
         // Outputs are computed in fmi2DoStep only: no direct feed-through from the inputs.
@@ -165,6 +188,4 @@ pub fn model_description(scene: &Scene, table: &Table, guid: &str) -> String {
         x.push_str("    </InitialUnknowns>\n");
     }
     x.push_str("  </ModelStructure>\n");
-    x.push_str("</fmiModelDescription>\n");
-    x
 }

@@ -1,8 +1,12 @@
 """The FMI misuse matrix: every function in every state of the co-simulation state machine,
 with NULL pointers, a NULL component, bad steps, use after terminate and double free. A call
-the state does not allow returns fmi2Error with a log line naming the state; an allowed call
-is never refused for its state; nothing crashes."""
+the state does not allow returns fmi2Error with a log line naming the state (or saying that the
+FMU does not provide the function); an allowed call is never refused for its state; nothing
+crashes. Where each function is allowed is the FMU's own table (src/fmi/machine.rs), which its
+unit tests write to allowed_states.json."""
 import ctypes
+import json
+import pathlib
 from ctypes import byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 
 import pytest
@@ -10,9 +14,11 @@ import pytest
 from conftest import Slave
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
-STATES = ["Instantiated", "Initialization Mode", "Step Complete", "Step Failed", "Terminated", "Error"]
+TABLE = json.loads((pathlib.Path(__file__).parent / "allowed_states.json").read_text())
+STATES = TABLE["modes"]
 I, INIT, SC, SF, T, E = STATES
-ALL = set(STATES)
+ALLOWED = {name: set(modes) for name, modes in TABLE["allowed"].items()}
+UNSUPPORTED = TABLE["unsupported"]
 FAILING = {"analysis.max_iterations": 8, "analysis.min_step": 2e-4, "load_scale": 1000.0}
 
 
@@ -59,12 +65,18 @@ def prototypes(dll):
 
 
 def reach(fmu, state):
-    """A fresh instance in `state`, with an FMU state taken right after instantiation."""
+    """A fresh instance in `state`, with an FMU state taken right after instantiation (and its
+    bytes, s.saved)."""
     s = Slave(fmu("iso_plate"))
     f = prototypes(s.s.dll)
     c = s.s.component
     snap = c_void_p()
     assert f["fmi2GetFMUstate"](c, byref(snap)) == OK
+    size = c_size_t()
+    assert f["fmi2SerializedFMUstateSize"](c, snap, byref(size)) == OK
+    buf = ctypes.create_string_buffer(size.value)
+    assert f["fmi2SerializeFMUstate"](c, snap, buf, size.value) == OK
+    s.saved = buf.raw
     if state == INIT:
         f["fmi2SetupExperiment"](c, 0, 0.0, 0.0, 0, 0.0)
         f["fmi2EnterInitializationMode"](c)
@@ -82,13 +94,14 @@ def reach(fmu, state):
     return s, f, c, snap
 
 
-def calls(s, snap):
-    """One well-formed call per function (name, allowed states, call)."""
+def calls(s, f, snap):
+    """One well-formed call per function: name -> call(component) -> status."""
     vz = (c_uint * 1)(s.vr["tip.z"])
     vscale = (c_uint * 1)(s.vr["load_scale"])
     vint = (c_uint * 1)(s.vr["analysis.max_iterations"])
     real = (c_double * 1)(1.0)
     integer = (c_int * 1)(100)
+    order = (c_int * 1)(1)
     boolean = (c_int * 1)(0)
     string = (c_char_p * 1)(b"x")
     size = c_size_t()
@@ -96,55 +109,70 @@ def calls(s, snap):
     out = (c_double * 1)()
     status = c_int()
     newsnap = c_void_p()
+    saved = s.saved
     t = 0.0  # every state of `reach` is at the start time (the failed step was rolled back)
-    return [
-        ("fmi2SetDebugLogging", ALL, lambda f, c: f(c, 0, 0, None)),
-        ("fmi2SetupExperiment", {I}, lambda f, c: f(c, 0, 0.0, 0.0, 0, 0.0)),
-        ("fmi2EnterInitializationMode", {I}, lambda f, c: f(c)),
-        ("fmi2ExitInitializationMode", {INIT}, lambda f, c: f(c)),
-        ("fmi2Terminate", {SC, SF, T}, lambda f, c: f(c)),
-        ("fmi2Reset", ALL, lambda f, c: f(c)),
-        ("fmi2GetReal", {INIT, SC, SF, T, E}, lambda f, c: f(c, vz, 1, out)),
-        ("fmi2GetInteger", {INIT, SC, SF, T, E}, lambda f, c: f(c, vint, 1, integer)),
-        ("fmi2GetBoolean", {INIT, SC, SF, T, E}, lambda f, c: f(c, vz, 1, boolean)),
-        ("fmi2GetString", {INIT, SC, SF, T, E}, lambda f, c: f(c, vz, 1, string)),
-        ("fmi2SetReal", {I, INIT, SC, SF}, lambda f, c: f(c, vscale, 1, real)),
+
+    def free_instance(c):
+        s.s.dll.fmi2FreeInstance(c)  # (returns nothing; s.free() frees again, which is ignored)
+        return OK
+
+    return {
+        "fmi2SetDebugLogging": lambda c: f["fmi2SetDebugLogging"](c, 0, 0, None),
+        "fmi2FreeInstance": free_instance,
+        "fmi2SetupExperiment": lambda c: f["fmi2SetupExperiment"](c, 0, 0.0, 0.0, 0, 0.0),
+        "fmi2EnterInitializationMode": lambda c: f["fmi2EnterInitializationMode"](c),
+        "fmi2ExitInitializationMode": lambda c: f["fmi2ExitInitializationMode"](c),
+        "fmi2Terminate": lambda c: f["fmi2Terminate"](c),
+        "fmi2Reset": lambda c: f["fmi2Reset"](c),
+        "fmi2GetReal": lambda c: f["fmi2GetReal"](c, vz, 1, out),
+        "fmi2GetInteger": lambda c: f["fmi2GetInteger"](c, vint, 1, integer),
+        "fmi2GetBoolean": lambda c: f["fmi2GetBoolean"](c, vz, 1, boolean),
+        "fmi2GetString": lambda c: f["fmi2GetString"](c, vz, 1, string),
+        "fmi2SetReal": lambda c: f["fmi2SetReal"](c, vscale, 1, real),
         # (a fixed parameter: after initialization the refusal is "fixed", not the state)
-        ("fmi2SetInteger", {I, INIT, SC, SF}, lambda f, c: f(c, vint, 1, integer)),
-        ("fmi2SetBoolean", {I, INIT, SC, SF}, lambda f, c: f(c, vz, 1, boolean)),
-        ("fmi2SetString", {I, INIT, SC, SF}, lambda f, c: f(c, vz, 1, string)),
-        ("fmi2GetFMUstate", ALL, lambda f, c: f(c, byref(newsnap))),
-        ("fmi2SetFMUstate", ALL, lambda f, c: f(c, snap)),
-        ("fmi2SerializedFMUstateSize", ALL, lambda f, c: f(c, snap, byref(size))),
-        ("fmi2FreeFMUstate", ALL, lambda f, c: f(c, byref(snap))),
-        ("fmi2DoStep", {SC, SF}, lambda f, c: f(c, t, 1e-3, 1)),
-        ("fmi2CancelStep", set(), lambda f, c: f(c)),
-        ("fmi2GetStatus", {SC, SF, T}, lambda f, c: f(c, 0, byref(status))),
-        ("fmi2GetRealStatus", {SC, SF, T}, lambda f, c: f(c, 2, byref(out))),
-        ("fmi2GetBooleanStatus", {SC, SF, T}, lambda f, c: f(c, 3, byref(status))),
-        ("fmi2GetIntegerStatus", {SC, SF, T}, lambda f, c: f(c, 0, byref(status))),
-        ("fmi2GetStringStatus", {SC, SF, T}, lambda f, c: f(c, 0, byref(c_char_p()))),
-    ], buf
+        "fmi2SetInteger": lambda c: f["fmi2SetInteger"](c, vint, 1, integer),
+        "fmi2SetBoolean": lambda c: f["fmi2SetBoolean"](c, vz, 1, boolean),
+        "fmi2SetString": lambda c: f["fmi2SetString"](c, vz, 1, string),
+        "fmi2GetFMUstate": lambda c: f["fmi2GetFMUstate"](c, byref(newsnap)),
+        "fmi2SetFMUstate": lambda c: f["fmi2SetFMUstate"](c, snap),
+        "fmi2FreeFMUstate": lambda c: f["fmi2FreeFMUstate"](c, byref(snap)),
+        "fmi2SerializedFMUstateSize": lambda c: f["fmi2SerializedFMUstateSize"](c, snap, byref(size)),
+        "fmi2SerializeFMUstate": lambda c: f["fmi2SerializeFMUstate"](c, snap, buf, len(buf)),
+        "fmi2DeSerializeFMUstate": lambda c: f["fmi2DeSerializeFMUstate"](c, saved, len(saved), byref(newsnap)),
+        "fmi2GetDirectionalDerivative": lambda c: f["fmi2GetDirectionalDerivative"](c, vz, 1, vscale, 1, real, out),
+        "fmi2SetRealInputDerivatives": lambda c: f["fmi2SetRealInputDerivatives"](c, vz, 1, order, real),
+        "fmi2GetRealOutputDerivatives": lambda c: f["fmi2GetRealOutputDerivatives"](c, vz, 1, order, out),
+        "fmi2DoStep": lambda c: f["fmi2DoStep"](c, t, 1e-3, 1),
+        "fmi2CancelStep": lambda c: f["fmi2CancelStep"](c),
+        "fmi2GetStatus": lambda c: f["fmi2GetStatus"](c, 0, byref(status)),
+        "fmi2GetRealStatus": lambda c: f["fmi2GetRealStatus"](c, 2, byref(out)),
+        "fmi2GetBooleanStatus": lambda c: f["fmi2GetBooleanStatus"](c, 3, byref(status)),
+        "fmi2GetIntegerStatus": lambda c: f["fmi2GetIntegerStatus"](c, 0, byref(status)),
+        "fmi2GetStringStatus": lambda c: f["fmi2GetStringStatus"](c, 0, byref(c_char_p())),
+    }
+
+
+def test_the_matrix_calls_every_function_of_the_table(fmu):
+    s, f, _, snap = reach(fmu, I)
+    assert set(calls(s, f, snap)) == set(ALLOWED)
+    assert set(UNSUPPORTED) <= set(ALLOWED) and all(not ALLOWED[n] for n in UNSUPPORTED)
+    s.free()
 
 
 @pytest.mark.parametrize("state", STATES)
 def test_every_function_in_every_state(fmu, state):
-    s0 = Slave(fmu("iso_plate"))
-    names = [n for n, _, _ in calls(s0, c_void_p())[0]]
-    s0.free()
-    for name in names:
+    for name, allowed in ALLOWED.items():
         s, f, c, snap = reach(fmu, state)
-        table, _ = calls(s, snap)
-        _, allowed, call = next(x for x in table if x[0] == name)
+        call = calls(s, f, snap)[name]
         n0 = len(s.messages)
-        st = call(f[name], c)
+        st = call(c)
         new = " | ".join(m[2] for m in s.messages[n0:])
         refused = "not allowed in state" in new
         if state in allowed:
             assert not refused, f"{name} in {state}: refused ({new})"
         else:
-            # (fmi2CancelStep is refused in every state: the FMU never runs a step asynchronously)
-            why = (refused and state in new) or (name == "fmi2CancelStep" and "not supported" in new)
+            # (the functions the FMU does not provide are refused in every state)
+            why = (refused and state in new) or (name in UNSUPPORTED and "not supported" in new)
             assert st == ERROR and why, f"{name} in {state}: status {st}, log {new!r}"
         s.free()
 
