@@ -5,6 +5,9 @@
 //! behaviour. `fmi2Boolean` is `int`, never Rust `bool`. Every callback field is an `Option`
 //! (a NULL in a non-nullable `fn` is undefined behaviour) and the logger is C-variadic.
 
+// The C types and constants of the standard, complete: not all are used by the exports.
+#![cfg_attr(not(feature = "internals"), allow(dead_code))]
+
 #![allow(non_camel_case_types, non_snake_case, non_upper_case_globals)]
 
 use std::ffi::{c_char, c_int, c_uint, c_void};
