@@ -1055,7 +1055,7 @@ def findings(ctx):
     if a["ok"] and b["ok"]:
         out.append(f"**Solver issue found (step controller):** the count of good steps that lets a cut-back step "
                    f"grow again restarts at every output row (`successes` is local to `advance()` in "
-                   f"`src/integrate/hht.rs`). With the default `output_interval` = dt, one cut-back therefore halves "
+                   f"`src/integrate/hht.rs` at the time). With the default `output_interval` = dt, one cut-back therefore halves "
                    f"the step for the rest of the run: 4x4, default HHT, dt 2 ms, 1 s took {a['steps']} steps "
                    f"({a['cutbacks']} cut-back{'s' if a['cutbacks'] != 1 else ''}, {sec(a['wall'])}) with a row every "
                    f"step, against {b['steps']} steps ({b['cutbacks']} cut-backs, {sec(b['wall'])}) with rows every "
