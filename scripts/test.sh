@@ -13,6 +13,7 @@ echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo test (Rust unit and integration tests)"
 cargo test --workspace --all-targets
+cargo test --workspace --doc
 if [ -x tests/fmu/run.sh ]; then
   echo "== FMU tests (tests/fmu/run.sh)"
   tests/fmu/run.sh

@@ -10,7 +10,7 @@
 //!
 //! ```no_run
 //! use ancf_shell::{Scene, Simulation};
-//! let scene = Scene::load("fmu/scenes/iso_plate.json", &[]).unwrap();
+//! let scene = Scene::load(std::path::Path::new("fmu/scenes/iso_plate.json"), &[]).unwrap();
 //! let mut sim = Simulation::new(&scene).unwrap();
 //! sim.advance(0.01).unwrap();
 //! println!("{:?} = {:?}", sim.output_names(), sim.outputs());
