@@ -32,7 +32,16 @@ macro_rules! internal_modules {
     )*};
 }
 
-internal_modules!(analysis, assembly, element, fmi, linsolve, material, math, mesh, model, output, problem, section);
+internal_modules!(analysis, assembly, element, linsolve, material, math, mesh, model, output, problem, section);
+
+// The FMI layer, declared once outside the macro so that cbindgen finds the exports; the
+// project's tools and tests reach its internals through `fmi_internals`.
+mod fmi;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod fmi_internals {
+    pub use crate::fmi::*;
+}
 
 pub mod run;
 pub mod scene;

@@ -97,8 +97,8 @@ fn factorization_and_solve_allocate_nothing() {
 /// rollback copy of the state lives in buffers of the instance.
 #[test]
 fn fmu_do_step_allocates_nothing() {
-    use ancf_shell::fmi::types::fmi2OK;
-    use ancf_shell::fmi::{Instance, Logger, Sink};
+    use ancf_shell::fmi_internals::types::fmi2OK;
+    use ancf_shell::fmi_internals::{Instance, Logger, Sink};
     for (scene, dt) in [("iso_plate.json", 1e-3), ("ort_cylinder.json", 2e-3)] {
         let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("alloc-{scene}")).join("resources");
         std::fs::create_dir_all(&dir).unwrap();

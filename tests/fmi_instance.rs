@@ -2,9 +2,9 @@
 //! states and their serialization, step failure. The C ABI is tested by c_tests/harness.c and
 //! the fmpy tests in tests/fmu/ (tests/fmu/run.sh).
 
-use ancf_shell::fmi::types::*;
-use ancf_shell::fmi::vars::Causality;
-use ancf_shell::fmi::{describe, Instance, Logger, Mode, Sink};
+use ancf_shell::fmi_internals::types::*;
+use ancf_shell::fmi_internals::vars::Causality;
+use ancf_shell::fmi_internals::{describe, Instance, Logger, Mode, Sink};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -59,8 +59,8 @@ fn steps(i: &mut Instance, k0: usize, n: usize, h: f64, out: u32) -> Vec<f64> {
 fn table_and_model_description_agree() {
     for scene in ["fmu/scenes/iso_plate.json", "fmu/scenes/ort_cylinder.json", "fmu/scenes/ort_cylinder_static.json"] {
         let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(scene)).unwrap();
-        let (sc, _, table, guid) = describe(&text).unwrap();
-        let xml = ancf_shell::fmi::xml::model_description(&sc, &table, &guid);
+        let (sc, _, table, guid) = describe(&text, Path::new(".")).unwrap();
+        let xml = ancf_shell::fmi_internals::xml::model_description(&sc, &table, &guid);
         assert!(xml.contains(&format!("guid=\"{guid}\"")));
         for v in &table.vars {
             let needle =
@@ -70,9 +70,9 @@ fn table_and_model_description_agree() {
         assert_eq!(table.vars[0].name, "time");
         assert!(table.vars.iter().any(|v| v.causality == Causality::Output));
         // the GUID is a function of the content
-        assert_eq!(describe(&text).unwrap().3, guid);
+        assert_eq!(describe(&text, Path::new(".")).unwrap().3, guid);
         let changed = text.replacen("\"description\": \"", "\"description\": \"x", 1);
-        assert_ne!(describe(&changed).unwrap().3, guid);
+        assert_ne!(describe(&changed, Path::new(".")).unwrap().3, guid);
     }
 }
 
@@ -157,7 +157,7 @@ fn state_machine_and_values() {
 
 fn set(i: &mut Instance, name: &str, v: f64) {
     let r = vr(i, name);
-    let s = if i.table().vars[r as usize].ty == ancf_shell::fmi::vars::VarType::Integer {
+    let s = if i.table().vars[r as usize].ty == ancf_shell::fmi_internals::vars::VarType::Integer {
         i.set_integer(&[r], &[v as i32])
     } else {
         i.set_real(&[r], &[v])

@@ -140,9 +140,11 @@ pub(crate) fn read_scene(resources: &Path, model_identifier: Option<&str>) -> Re
 }
 
 /// Scene, expanded JSON, table and GUID of a scene text (what both the packager and the
-/// binary derive).
-pub fn describe(text: &str) -> Result<(Scene, serde_json::Value, Table, String), String> {
-    let raw = Scene::json_value(text).map_err(|e| format!("{e}"))?;
+/// binary derive). A mesh file the scene names is read relative to `base` (the directory of
+/// the scene file) and is part of the GUID.
+pub fn describe(text: &str, base: &Path) -> Result<(Scene, serde_json::Value, Table, String), String> {
+    let mut raw = Scene::json_value(text).map_err(|e| format!("{e}"))?;
+    crate::scene::mesh_file::resolve(&mut raw, base).map_err(|e| format!("{e}"))?;
     let guid = super::xml::guid(&raw);
     let scene = Scene::from_value(raw).map_err(|e| format!("{e}"))?;
     let model = crate::model::Model::new(&scene).map_err(|e| format!("{e}"))?;

@@ -46,7 +46,7 @@ impl Instance {
         model_identifier: Option<&str>,
     ) -> Result<Instance, InstantiateError> {
         let (text, path) = read_scene(resources, model_identifier).map_err(InstantiateError)?;
-        let (scene, scene_json, table, own_guid) = describe(&text)
+        let (scene, scene_json, table, own_guid) = describe(&text, resources)
             .map_err(|e| InstantiateError(format!("the scene {} is not usable: {e}", path.display())))?;
         if let Some(g) = guid {
             if g.trim() != own_guid {

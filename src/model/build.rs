@@ -76,6 +76,7 @@ fn build_mesh(spec: &MeshSpec) -> Result<(Mesh, Option<BTreeMap<usize, usize>>),
         MeshSpec::CylinderPanel(c) => {
             (Mesh::cylinder_panel(c.radius, c.angle_deg.to_radians(), c.length, c.nx, c.ny), None)
         }
+        MeshSpec::File(_) => return Err(SceneError::new("mesh.file", "the mesh file was not resolved (Scene::load)")),
         MeshSpec::Explicit(m) => {
             let ids = m.node_ids()?;
             let index = |i: usize, k: usize, n: usize| {

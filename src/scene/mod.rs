@@ -2,6 +2,7 @@
 //! units in `docs/scene.md`. Unknown fields are refused; values are checked by `validate` with
 //! messages that name the field and the value.
 
+pub mod mesh_file;
 mod overrides;
 mod validate;
 
@@ -86,6 +87,9 @@ pub enum MeshSpec {
     Plate(PlateSpec),
     CylinderPanel(CylinderPanelSpec),
     Explicit(ExplicitMeshSpec),
+    /// A Gmsh or Abaqus file, resolved into an explicit mesh by [`Scene::load`] (or
+    /// [`mesh_file::resolve`]) before the scene is deserialized.
+    File(mesh_file::MeshFileSpec),
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -697,6 +701,7 @@ impl Scene {
         for o in overrides {
             apply_override(&mut value, o)?;
         }
+        mesh_file::resolve(&mut value, path.parent().unwrap_or(std::path::Path::new(".")))?;
         Scene::from_value(value)
     }
 }

@@ -133,6 +133,13 @@ impl Scene {
                 count("mesh.cylinder_panel.nx", c.nx, 1, 4096)?;
                 count("mesh.cylinder_panel.ny", c.ny, 1, 4096)?;
             }
+            MeshSpec::File(_) => {
+                return Err(SceneError::new(
+                    "mesh.file",
+                    "a mesh file is read relative to the scene file: load the scene with Scene::load (the CLI and the \
+                     FMU do), or resolve it with scene::mesh_file::resolve before Scene::from_value",
+                ))
+            }
             MeshSpec::Explicit(m) => {
                 if m.nodes.is_empty() {
                     return Err(SceneError::new("mesh.explicit.nodes", "an empty mesh is not allowed"));

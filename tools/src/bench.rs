@@ -259,7 +259,7 @@ pub fn growth_exponent(x: &[f64], y: &[f64]) -> f64 {
 /// One run of `steps` steps of `dt` through the FMU adapter (`adapter`) or on a bare
 /// [`Simulation`], set-up included; returns the thread CPU seconds of the steps.
 pub fn fmu_steps_once(scene_path: &std::path::Path, adapter: bool, dt: f64, steps: usize) -> f64 {
-    use ancf_shell::fmi::{Instance, Logger, Sink};
+    use ancf_shell::fmi_internals::{Instance, Logger, Sink};
     use ancf_shell::Simulation;
     if adapter {
         let dir = std::env::temp_dir().join(format!("ancf-bench-fmu1-{}", std::process::id())).join("resources");
@@ -290,7 +290,7 @@ pub fn fmu_steps_once(scene_path: &std::path::Path, adapter: bool, dt: f64, step
 }
 
 /// Thread CPU seconds of `steps` communication steps of `dt` through the FMU adapter
-/// ([`ancf_shell::fmi::Instance::do_step`], no logger) and of the same steps on a bare
+/// ([`ancf_shell::fmi_internals::Instance::do_step`], no logger) and of the same steps on a bare
 /// [`Simulation`] (`advance`), `repeats` times, alternating which goes first: (median adapter,
 /// median bare).
 pub fn fmu_adapter_timing(scene_path: &std::path::Path, dt: f64, steps: usize, repeats: usize) -> (f64, f64) {

@@ -24,10 +24,10 @@
 //! internal steps, and the solver settings the fuzzer may set (step size, minimum step,
 //! iteration limits, load steps) are kept in ranges that bound the work of one call.
 
-use ancf_shell::fmi::ffi::*;
-use ancf_shell::fmi::logger::{Cat, LOG_CATEGORIES};
-use ancf_shell::fmi::types::*;
-use ancf_shell::fmi::{Instance, Mode};
+use ancf_shell::fmi_internals::ffi::*;
+use ancf_shell::fmi_internals::logger::{Cat, LOG_CATEGORIES};
+use ancf_shell::fmi_internals::types::*;
+use ancf_shell::fmi_internals::{Instance, Mode};
 use ancf_shell::scene::{MeshSpec, Scene};
 use ancf_shell::Simulation;
 use std::cell::RefCell;
@@ -56,6 +56,8 @@ fn small_enough(s: &Scene) -> bool {
             }
             m.elements.len()
         }
+        // refused by validation (a mesh file is resolved by Scene::load only)
+        MeshSpec::File(_) => 0,
     };
     elements <= MAX_ELEMENTS && s.layers.len() <= MAX_LAYERS
 }
@@ -85,10 +87,12 @@ pub fn scene(data: &[u8]) {
         return;
     }
     // The FMU's path (packager and fmi2Instantiate): GUID, variable table, model description.
-    if let Ok(text) = serde_json::to_string(&value) {
-        match ancf_shell::fmi::describe(&text) {
+    // a mesh file would be read from the disk: not a property of the bytes fuzzed here
+    let names_file = value.get("mesh").and_then(|m| m.get("file")).is_some();
+    if let (false, Ok(text)) = (names_file, serde_json::to_string(&value)) {
+        match ancf_shell::fmi_internals::describe(&text, std::path::Path::new(".")) {
             Ok((sc, expanded, table, guid)) => {
-                let xml = ancf_shell::fmi::xml::model_description(&sc, &table, &guid);
+                let xml = ancf_shell::fmi_internals::xml::model_description(&sc, &table, &guid);
                 assert!(xml.contains(&guid), "the model description lacks the GUID");
                 // every variable is addressable by its value reference
                 for (k, v) in table.vars.iter().enumerate() {
@@ -146,16 +150,17 @@ pub struct Fmu {
     pub dir: PathBuf,
     pub uri: CString,
     pub guid: CString,
-    pub table: ancf_shell::fmi::Table,
+    pub table: ancf_shell::fmi_internals::Table,
 }
 
 fn make_fmu(text: &str) -> Fmu {
-    let (scene, _, table, guid) = ancf_shell::fmi::describe(text).expect("the fuzzing scene is valid");
-    let sum = ancf_shell::fmi::hash::sha256(text.as_bytes());
+    let (scene, _, table, guid) =
+        ancf_shell::fmi_internals::describe(text, std::path::Path::new(".")).expect("the fuzzing scene is valid");
+    let sum = ancf_shell::fmi_internals::hash::sha256(text.as_bytes());
     let tag: String = sum[..6].iter().map(|b| format!("{b:02x}")).collect();
     let dir = std::env::temp_dir().join(format!("ancf-shell-fuzz-{tag}")).join("resources");
     std::fs::create_dir_all(&dir).expect("cannot create the fuzzing resources directory");
-    let file = dir.join(format!("{}.json", ancf_shell::fmi::xml::model_identifier(&scene)));
+    let file = dir.join(format!("{}.json", ancf_shell::fmi_internals::xml::model_identifier(&scene)));
     if std::fs::read_to_string(&file).ok().as_deref() != Some(text) {
         // write and rename: parallel fuzzing jobs never see a half-written scene
         let tmp = dir.with_file_name(format!("scene.{}.tmp", std::process::id()));
@@ -360,14 +365,14 @@ fn fold(name: &str, v: f64, integer: bool) -> f64 {
 /// length and GUID; SHA-256 checksum), as `state::encode` writes them.
 pub fn frame(guid: &str, payload: &[u8]) -> Vec<u8> {
     let mut b = Vec::with_capacity(payload.len() + guid.len() + 60);
-    b.extend_from_slice(ancf_shell::fmi::state::MAGIC);
-    b.extend_from_slice(&ancf_shell::fmi::state::FORMAT_VERSION.to_le_bytes());
+    b.extend_from_slice(ancf_shell::fmi_internals::state::MAGIC);
+    b.extend_from_slice(&ancf_shell::fmi_internals::state::FORMAT_VERSION.to_le_bytes());
     let total = (12 + 4 + 8 + 4 + guid.len() + payload.len() + 32) as u64;
     b.extend_from_slice(&total.to_le_bytes());
     b.extend_from_slice(&(guid.len() as u32).to_le_bytes());
     b.extend_from_slice(guid.as_bytes());
     b.extend_from_slice(payload);
-    let sum = ancf_shell::fmi::hash::sha256(&b);
+    let sum = ancf_shell::fmi_internals::hash::sha256(&b);
     b.extend_from_slice(&sum);
     b
 }
@@ -1495,7 +1500,7 @@ pub fn state(data: &[u8]) {
     // read every variable and the status back
     h.get_real(0, &reals(kind));
     let mut p = Prog::default();
-    for v in f.table.vars.iter().filter(|v| v.ty == ancf_shell::fmi::vars::VarType::Integer) {
+    for v in f.table.vars.iter().filter(|v| v.ty == ancf_shell::fmi_internals::vars::VarType::Integer) {
         p.op(0, op::GET_INTEGER).bytes(&[1, v.vr as u8]);
     }
     p.op(0, op::STATUS).bytes(&[1, 2]).op(0, op::STATUS).bytes(&[3, 3]);
@@ -1594,7 +1599,7 @@ impl Prog {
 
 /// The value references of the Real variables of scene `k`.
 fn reals(k: Kind) -> Vec<u32> {
-    fmu(k).table.vars.iter().filter(|v| v.ty == ancf_shell::fmi::vars::VarType::Real).map(|v| v.vr).collect()
+    fmu(k).table.vars.iter().filter(|v| v.ty == ancf_shell::fmi_internals::vars::VarType::Real).map(|v| v.vr).collect()
 }
 
 fn vr_of(k: Kind, name: &str) -> u32 {

@@ -13,8 +13,8 @@
 //! The library is found with `--lib`, else `$ANCF_SHELL_LIB`, else `libancf_shell.so` beside
 //! the running executable (cargo puts both in `target/<profile>/`).
 
-use ancf_shell::fmi::vars::{Causality, Table};
-use ancf_shell::fmi::xml::{esc, model_description, model_identifier};
+use ancf_shell::fmi_internals::vars::{Causality, Table};
+use ancf_shell::fmi_internals::xml::{esc, model_description, model_identifier};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -100,7 +100,8 @@ pub struct PackageInfo {
 pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo, String> {
     let text =
         std::fs::read_to_string(scene_path).map_err(|e| format!("cannot read scene {}: {e}", scene_path.display()))?;
-    let (scene, _, table, guid) = ancf_shell::fmi::describe(&text)?;
+    let base = scene_path.parent().unwrap_or(Path::new("."));
+    let (scene, _, table, guid) = ancf_shell::fmi_internals::describe(&text, base)?;
     let id = model_identifier(&scene);
     let xml = model_description(&scene, &table, &guid);
     let so = std::fs::read(lib).map_err(|e| format!("cannot read the library {}: {e}", lib.display()))?;

@@ -2,7 +2,7 @@
 //! what is allowed — from the library (`Scene` + `Model`), the CLI (`ancf-shell run`) and the
 //! FMU (`Instance::new`, what `fmi2Instantiate` logs) alike.
 
-use ancf_shell::fmi::{Instance, Logger, Sink};
+use ancf_shell::fmi_internals::{Instance, Logger, Sink};
 use ancf_shell::model::Model;
 use ancf_shell::scene::Scene;
 use serde_json::{json, Value};
