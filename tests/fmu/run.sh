@@ -18,8 +18,8 @@ venv="${VENV:-$root/.venv}"
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi
-if ! "$venv/bin/python" -c "import fmpy, pytest" >/dev/null 2>&1; then
-  "$venv/bin/pip" install --quiet fmpy pytest
+if ! "$venv/bin/python" -c "import fmpy, pytest, dask.distributed, pandas" >/dev/null 2>&1; then
+  "$venv/bin/pip" install --quiet fmpy pytest "dask[distributed]" pandas; "$venv/bin/pip" install --quiet pyarrow || echo "note: pyarrow did not install; the Parquet test will be skipped"
 fi
 if [ ! -x "$venv/bin/fmutool" ]; then
   "$venv/bin/pip" install --quiet fmu-manipulation-toolbox || echo "note: fmu-manipulation-toolbox did not install; fmutool checks will be skipped"
