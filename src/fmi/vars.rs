@@ -624,7 +624,8 @@ impl Table {
         self.vars.iter().find(|v| v.name == name)
     }
 
-    /// The units the table uses, in `UNITS` order.
+    /// The units the table uses, in `UNITS` order (for modelDescription.xml).
+    #[cfg_attr(not(feature = "internals"), allow(dead_code))]
     pub(crate) fn used_units(&self) -> Vec<&'static UnitDef> {
         UNITS.iter().filter(|u| self.vars.iter().any(|v| v.unit == Some(u.name))).collect()
     }

@@ -1,11 +1,28 @@
-//! `modelDescription.xml` written from the variable table, and the content-derived GUID.
+//! `modelDescription.xml` written from the variable table (quick-xml), and the content-derived
+//! GUID.
+//!
+//! The description is written by the packager (the tools crate) only, not by the FMU at run
+//! time: the writer, and quick-xml with it, is part of the `internals` feature, so the shipped
+//! library has neither.
 
-// Written by the packager (the tools crate), not by the FMU at run time.
+// The model identifier is named by the packager only.
 #![cfg_attr(not(feature = "internals"), allow(dead_code))]
 
+#[cfg(feature = "internals")]
 use super::logger::LOG_CATEGORIES;
+#[cfg(feature = "internals")]
 use super::vars::{Causality, Table, VarType, Variability, Variable};
 use crate::scene::Scene;
+#[cfg(feature = "internals")]
+use quick_xml::events::attributes::Attribute;
+#[cfg(feature = "internals")]
+use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, BytesText, Event};
+#[cfg(feature = "internals")]
+use quick_xml::name::QName;
+#[cfg(feature = "internals")]
+use quick_xml::Writer;
+#[cfg(feature = "internals")]
+use std::borrow::Cow;
 
 /// The GUID of an FMU: SHA-256 of the crate version and the scene's canonical JSON (sorted
 /// keys, shortest round-trip numbers), formatted as a UUID (version 8, "custom"). The binary
@@ -33,162 +50,269 @@ pub fn model_identifier(scene: &Scene) -> String {
     id
 }
 
-/// XML attribute escaping.
+/// XML attribute (and HTML) escaping: quick-xml's escaping of `& < > " '`, a line break as
+/// `&#10;` (so that it survives attribute-value normalisation), and other control characters,
+/// which XML 1.0 does not allow, as spaces.
+#[cfg(feature = "internals")]
 pub fn esc(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            '\n' => o.push_str("&#10;"),
-            c if (c as u32) < 0x20 => o.push(' '),
-            c => o.push(c),
-        }
-    }
-    o
+    let clean: String = s.chars().map(|c| if (c as u32) < 0x20 && c != '\n' { ' ' } else { c }).collect();
+    quick_xml::escape::escape(clean.as_str()).replace('\n', "&#10;")
 }
 
 /// An xs:double that round-trips exactly (shortest representation).
+#[cfg(feature = "internals")]
 fn dbl(x: f64) -> String {
     debug_assert!(x.is_finite());
     format!("{x:?}")
 }
 
-/// Writes the model description.
-pub fn model_description(scene: &Scene, table: &Table, guid: &str) -> String {
-    let mut x = String::new();
-    x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    header(&mut x, scene, guid);
-    unit_definitions(&mut x, table);
-    x.push_str("  <LogCategories>\n");
-    for (n, d) in LOG_CATEGORIES {
-        x.push_str(&format!("    <Category name=\"{n}\" description=\"{}\"/>\n", esc(d)));
-    }
-    x.push_str("  </LogCategories>\n");
-    x.push_str(&format!(
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>\n",
-        dbl(table.stop_time),
-        dbl(table.step_size)
-    ));
-    x.push_str("  <ModelVariables>\n");
-    for (i, v) in table.vars.iter().enumerate() {
-        x.push_str(&format!("    <!-- index {} -->\n", i + 1));
-        scalar_variable(&mut x, v);
-    }
-    x.push_str("  </ModelVariables>\n");
-    model_structure(&mut x, table);
-    x.push_str("</fmiModelDescription>\n");
-    x
+/// The document being written (indented by two spaces).
+#[cfg(feature = "internals")]
+type Xml = Writer<Vec<u8>>;
+
+/// Writes one event; writing into memory cannot fail.
+#[cfg(feature = "internals")]
+fn emit<'a>(x: &mut Xml, e: impl Into<Event<'a>>) {
+    x.write_event(e).expect("writing XML into memory");
 }
 
-/// `<fmiModelDescription ...>` and `<CoSimulation .../>` (the capabilities).
-fn header(x: &mut String, scene: &Scene, guid: &str) {
+/// A tag with its attributes in the given order, the values escaped by [`esc`].
+#[cfg(feature = "internals")]
+fn tag<'a>(name: &'a str, attrs: &'a [(&'a str, String)]) -> BytesStart<'a> {
+    let mut t = BytesStart::new(name);
+    for (k, v) in attrs {
+        t.push_attribute(Attribute { key: QName(k), value: Cow::Owned(esc(v)) });
+    }
+    t
+}
+
+/// `<name attrs>`.
+#[cfg(feature = "internals")]
+fn open(x: &mut Xml, name: &str, attrs: &[(&str, String)]) {
+    emit(x, Event::Start(tag(name, attrs)));
+}
+
+/// `<name attrs/>`.
+#[cfg(feature = "internals")]
+fn empty(x: &mut Xml, name: &str, attrs: &[(&str, String)]) {
+    emit(x, Event::Empty(tag(name, attrs)));
+}
+
+/// `</name>`.
+#[cfg(feature = "internals")]
+fn close(x: &mut Xml, name: &str) {
+    emit(x, Event::End(BytesEnd::new(name)));
+}
+
+/// Attribute list from string slices.
+#[cfg(feature = "internals")]
+fn attrs<'a>(pairs: &[(&'a str, &str)]) -> Vec<(&'a str, String)> {
+    pairs.iter().map(|&(k, v)| (k, v.to_string())).collect()
+}
+
+/// Writes the model description.
+#[cfg(feature = "internals")]
+pub fn model_description(scene: &Scene, table: &Table, guid: &str) -> String {
+    let mut x = Writer::new_with_indent(Vec::new(), b' ', 2);
+    emit(&mut x, Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)));
+    open(&mut x, "fmiModelDescription", &root_attributes(scene, guid));
+    co_simulation(&mut x, scene);
+    unit_definitions(&mut x, table);
+    log_categories(&mut x);
+    empty(
+        &mut x,
+        "DefaultExperiment",
+        &[("startTime", "0.0".into()), ("stopTime", dbl(table.stop_time)), ("stepSize", dbl(table.step_size))],
+    );
+    open(&mut x, "ModelVariables", &[]);
+    for (i, v) in table.vars.iter().enumerate() {
+        emit(&mut x, Event::Comment(BytesText::new(&format!(" index {} ", i + 1))));
+        scalar_variable(&mut x, v);
+    }
+    close(&mut x, "ModelVariables");
+    model_structure(&mut x, table);
+    close(&mut x, "fmiModelDescription");
+    let mut text = String::from_utf8(x.into_inner()).expect("the writer was given UTF-8 only");
+    text.push('\n');
+    text
+}
+
+/// The attributes of `<fmiModelDescription>`.
+#[cfg(feature = "internals")]
+fn root_attributes(scene: &Scene, guid: &str) -> Vec<(&'static str, String)> {
+    let name = scene.name.clone().unwrap_or_else(|| model_identifier(scene));
+    let version = env!("CARGO_PKG_VERSION");
+    vec![
+        ("fmiVersion", "2.0".into()),
+        ("modelName", name),
+        ("guid", guid.into()),
+        ("description", scene.description.as_deref().unwrap_or("ANCF shell finite-element model").into()),
+        ("version", version.into()),
+        ("generationTool", format!("ancf-shell {version}")),
+        ("license", "BSD-3-Clause".into()),
+        ("variableNamingConvention", "structured".into()),
+        ("numberOfEventIndicators", "0".into()),
+    ]
+}
+
+/// `<CoSimulation .../>`: the capabilities.
+#[cfg(feature = "internals")]
+fn co_simulation(x: &mut Xml, scene: &Scene) {
     let id = model_identifier(scene);
-    let name = scene.name.clone().unwrap_or_else(|| id.clone());
-    x.push_str(&format!(
-        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  modelName=\"{}\"\n  guid=\"{}\"\n  description=\"{}\"\n  \
-         version=\"{}\"\n  generationTool=\"ancf-shell {}\"\n  license=\"BSD-3-Clause\"\n  \
-         variableNamingConvention=\"structured\"\n  numberOfEventIndicators=\"0\">\n",
-        esc(&name),
-        esc(guid),
-        esc(scene.description.as_deref().unwrap_or("ANCF shell finite-element model")),
-        env!("CARGO_PKG_VERSION"),
-        env!("CARGO_PKG_VERSION"),
-    ));
-    x.push_str(&format!(
-        "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    \
-         canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    \
-         maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    \
-         canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    \
-         canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    \
-         providesDirectionalDerivative=\"false\"/>\n",
-        esc(&id)
-    ));
+    let mut a = vec![("modelIdentifier", id)];
+    a.extend(attrs(&[
+        ("needsExecutionTool", "false"),
+        ("canHandleVariableCommunicationStepSize", "true"),
+        ("canInterpolateInputs", "false"),
+        ("maxOutputDerivativeOrder", "0"),
+        ("canRunAsynchronuously", "false"),
+        ("canBeInstantiatedOnlyOncePerProcess", "false"),
+        ("canNotUseMemoryManagementFunctions", "true"),
+        ("canGetAndSetFMUstate", "true"),
+        ("canSerializeFMUstate", "true"),
+        ("providesDirectionalDerivative", "false"),
+    ]));
+    empty(x, "CoSimulation", &a);
+}
+
+/// `<LogCategories>`: the logger's categories.
+#[cfg(feature = "internals")]
+fn log_categories(x: &mut Xml) {
+    open(x, "LogCategories", &[]);
+    for (n, d) in LOG_CATEGORIES {
+        empty(x, "Category", &attrs(&[("name", n), ("description", d)]));
+    }
+    close(x, "LogCategories");
 }
 
 /// `<UnitDefinitions>` of the units the table uses (none: no element).
-fn unit_definitions(x: &mut String, table: &Table) {
+#[cfg(feature = "internals")]
+fn unit_definitions(x: &mut Xml, table: &Table) {
     let units = table.used_units();
     if units.is_empty() {
         return;
     }
-    x.push_str("  <UnitDefinitions>\n");
+    open(x, "UnitDefinitions", &[]);
     for u in units {
-        let mut b = String::new();
-        for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("rad", u.rad)] {
-            if e != 0 {
-                b.push_str(&format!(" {k}=\"{e}\""));
-            }
-        }
+        open(x, "Unit", &attrs(&[("name", u.name)]));
+        let mut base: Vec<(&str, String)> = [("kg", u.kg), ("m", u.m), ("s", u.s), ("rad", u.rad)]
+            .into_iter()
+            .filter(|&(_, e)| e != 0)
+            .map(|(k, e)| (k, e.to_string()))
+            .collect();
         if u.factor != 1.0 {
-            b.push_str(&format!(" factor=\"{}\"", dbl(u.factor)));
+            base.push(("factor", dbl(u.factor)));
         }
-        x.push_str(&format!("    <Unit name=\"{}\">\n      <BaseUnit{b}/>\n    </Unit>\n", esc(u.name)));
+        empty(x, "BaseUnit", &base);
+        close(x, "Unit");
     }
-    x.push_str("  </UnitDefinitions>\n");
+    close(x, "UnitDefinitions");
 }
 
 /// One `<ScalarVariable>` with its type element.
-fn scalar_variable(x: &mut String, v: &Variable) {
-    let mut a = format!(
-        "    <ScalarVariable name=\"{}\" valueReference=\"{}\" causality=\"{}\" variability=\"{}\"",
-        esc(&v.name),
-        v.vr,
-        v.causality.as_str(),
-        v.variability.as_str()
-    );
+#[cfg(feature = "internals")]
+fn scalar_variable(x: &mut Xml, v: &Variable) {
+    let mut a = vec![
+        ("name", v.name.clone()),
+        ("valueReference", v.vr.to_string()),
+        ("causality", v.causality.as_str().into()),
+        ("variability", v.variability.as_str().into()),
+    ];
     match (v.causality, v.variability) {
-        (Causality::Parameter, Variability::Fixed | Variability::Tunable) => a.push_str(" initial=\"exact\""),
-        (Causality::Output, _) => a.push_str(" initial=\"calculated\""),
+        (Causality::Parameter, Variability::Fixed | Variability::Tunable) => a.push(("initial", "exact".into())),
+        (Causality::Output, _) => a.push(("initial", "calculated".into())),
         _ => {}
     }
     if !v.description.is_empty() {
-        a.push_str(&format!(" description=\"{}\"", esc(&v.description)));
+        a.push(("description", v.description.clone()));
     }
-    a.push_str(">\n");
-    let mut e = match v.ty {
-        VarType::Real => String::from("      <Real"),
-        VarType::Integer => String::from("      <Integer"),
-    };
-    if let Some(u) = v.unit {
-        if v.ty == VarType::Real {
-            e.push_str(&format!(" unit=\"{}\"", esc(u)));
-        }
+    open(x, "ScalarVariable", &a);
+    type_element(x, v);
+    close(x, "ScalarVariable");
+}
+
+/// `<Real .../>` or `<Integer .../>` of a variable: unit, start, and the minimum of integers.
+#[cfg(feature = "internals")]
+fn type_element(x: &mut Xml, v: &Variable) {
+    let mut a = Vec::new();
+    if let (Some(u), VarType::Real) = (v.unit, v.ty) {
+        a.push(("unit", u.to_string()));
     }
     if let Some(s) = v.start {
-        match v.ty {
-            VarType::Real => e.push_str(&format!(" start=\"{}\"", dbl(s))),
-            VarType::Integer => e.push_str(&format!(" start=\"{}\"", s as i64)),
+        a.push((
+            "start",
+            match v.ty {
+                VarType::Real => dbl(s),
+                VarType::Integer => (s as i64).to_string(),
+            },
+        ));
+    }
+    match v.ty {
+        VarType::Real => empty(x, "Real", &a),
+        VarType::Integer => {
+            a.push(("min", "1".into()));
+            empty(x, "Integer", &a);
         }
     }
-    if v.ty == VarType::Integer {
-        e.push_str(" min=\"1\"");
-    }
-    e.push_str("/>\n");
-    x.push_str(&a);
-    x.push_str(&e);
-    x.push_str("    </ScalarVariable>\n");
 }
 
 /// `<ModelStructure>`: the outputs, with no dependencies at communication points.
-fn model_structure(x: &mut String, table: &Table) {
-    x.push_str("  <ModelStructure>\n");
+#[cfg(feature = "internals")]
+fn model_structure(x: &mut Xml, table: &Table) {
+    open(x, "ModelStructure", &[]);
     if !table.outputs.is_empty() {
         // Outputs are computed in fmi2DoStep only: no direct feed-through from the inputs.
-        x.push_str("    <Outputs>\n");
+        open(x, "Outputs", &[]);
         for &o in &table.outputs {
-            x.push_str(&format!("      <Unknown index=\"{}\" dependencies=\"\"/>\n", o + 1));
+            empty(x, "Unknown", &[("index", (o + 1).to_string()), ("dependencies", String::new())]);
         }
-        x.push_str("    </Outputs>\n");
+        close(x, "Outputs");
         // At the end of initialization the outputs may depend on every parameter and input.
-        x.push_str("    <InitialUnknowns>\n");
+        open(x, "InitialUnknowns", &[]);
         for &o in &table.outputs {
-            x.push_str(&format!("      <Unknown index=\"{}\"/>\n", o + 1));
+            empty(x, "Unknown", &[("index", (o + 1).to_string())]);
         }
-        x.push_str("    </InitialUnknowns>\n");
+        close(x, "InitialUnknowns");
     }
-    x.push_str("  </ModelStructure>\n");
+    close(x, "ModelStructure");
+}
+
+#[cfg(all(test, feature = "internals"))]
+mod tests {
+    use quick_xml::events::Event;
+    use quick_xml::{Reader, XmlVersion};
+
+    #[test]
+    fn escaping_keeps_line_breaks_and_drops_control_characters() {
+        assert_eq!(super::esc("a<b>&\"c\" 'd'\nx\ty\r\u{1}é"), "a&lt;b&gt;&amp;&quot;c&quot; &apos;d&apos;&#10;x y  é");
+    }
+
+    /// A description with markup and a line break reads back (an XML reader, attribute-value
+    /// normalisation included) to the same text.
+    #[test]
+    fn model_description_reads_back() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/fmu/scenes/iso_plate.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let description = "plate <4x4> & \"Chrono\" 'case'\nsecond line";
+        v["description"] = description.into();
+        let (scene, _, table, guid) = crate::fmi::describe(&v.to_string()).unwrap();
+        let xml = super::model_description(&scene, &table, &guid);
+        let mut r = Reader::from_str(&xml);
+        let (mut elements, mut found) = (0, None);
+        loop {
+            match r.read_event().unwrap() {
+                Event::Eof => break,
+                Event::Start(e) | Event::Empty(e) => {
+                    elements += 1;
+                    if e.name().as_ref() == "fmiModelDescription" {
+                        let a = e.try_get_attribute("description").unwrap().unwrap();
+                        found = Some(a.normalized_value(XmlVersion::Explicit1_0).unwrap().into_owned());
+                    }
+                }
+                _ => {}
+            }
+        }
+        assert_eq!(found.as_deref(), Some(description));
+        assert!(elements > 2 * table.vars.len(), "{elements} elements");
+    }
 }
