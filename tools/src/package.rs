@@ -1,7 +1,8 @@
 //! `ancf-shell package SCENE.json --out FILE.fmu [--lib PATH]`: writes an FMI 2.0
 //! Co-Simulation FMU of a scene.
 //!
-//! Archive layout (forward slashes, no leading `./`, no symlinks, entries deflated):
+//! Archive layout (the `zip` crate; forward slashes, no leading `./`, no symlinks, entries
+//! deflated, fixed timestamps and order: the same input gives the same bytes):
 //! ```text
 //! modelDescription.xml                  from the scene's variable table (src/fmi/xml.rs)
 //! binaries/linux64/<modelIdentifier>.so this crate's cdylib, renamed
@@ -15,8 +16,11 @@
 
 use ancf_shell::fmi::vars::{Causality, Table};
 use ancf_shell::fmi::xml::{esc, model_description, model_identifier};
+use std::io::{Cursor, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use zip::write::SimpleFileOptions;
+use zip::{CompressionMethod, DateTime, ZipWriter};
 
 const USAGE: &str = "usage: ancf-shell package SCENE.json --out FILE.fmu [--lib libancf_shell.so]";
 
@@ -100,29 +104,38 @@ pub struct PackageInfo {
 pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo, String> {
     let text =
         std::fs::read_to_string(scene_path).map_err(|e| format!("cannot read scene {}: {e}", scene_path.display()))?;
-    let (scene, _, table, guid) = ancf_shell::fmi::describe(&text)?;
+    let so = std::fs::read(lib).map_err(|e| format!("cannot read the library {}: {e}", lib.display()))?;
+    let (bytes, info) = fmu_bytes(scene_path, &text, &so)?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    std::fs::write(out, bytes).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    Ok(info)
+}
+
+/// The archive of a scene (`text`, read from `scene_path`) with the library's bytes `so`: the
+/// same input gives the same bytes.
+pub fn fmu_bytes(scene_path: &Path, text: &str, so: &[u8]) -> Result<(Vec<u8>, PackageInfo), String> {
+    let (scene, _, table, guid) = ancf_shell::fmi::describe(text)?;
     let id = model_identifier(&scene);
     let xml = model_description(&scene, &table, &guid);
-    let so = std::fs::read(lib).map_err(|e| format!("cannot read the library {}: {e}", lib.display()))?;
+    let html = index_html(&scene, &table, &id, &guid);
     let scene_name = scene_path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
         .filter(|f| f.ends_with(".json"))
         .unwrap_or_else(|| format!("{id}.json"));
-    let mut z = ZipWriter::default();
-    z.add("modelDescription.xml", xml.as_bytes(), false);
-    z.add(&format!("binaries/linux64/{id}.so"), &so, true);
-    z.add(&format!("resources/{scene_name}"), text.as_bytes(), false);
-    z.add("documentation/index.html", index_html(&scene, &table, &id, &guid).as_bytes(), false);
-    z.add("documentation/licenses/ancf-shell.txt", LICENSE.as_bytes(), false);
-    z.add("documentation/licenses/third-party.txt", THIRD_PARTY.as_bytes(), false);
-    z.add("documentation/externalDependencies.txt", EXTERNAL.as_bytes(), false);
-    let bytes = z.finish();
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    }
-    std::fs::write(out, bytes).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-    Ok(PackageInfo { model_identifier: id, guid, variables: table.vars.len() })
+    let files: [(String, &[u8], bool); 7] = [
+        ("modelDescription.xml".into(), xml.as_bytes(), false),
+        (format!("binaries/linux64/{id}.so"), so, true),
+        (format!("resources/{scene_name}"), text.as_bytes(), false),
+        ("documentation/index.html".into(), html.as_bytes(), false),
+        ("documentation/licenses/ancf-shell.txt".into(), LICENSE.as_bytes(), false),
+        ("documentation/licenses/third-party.txt".into(), THIRD_PARTY.as_bytes(), false),
+        ("documentation/externalDependencies.txt".into(), EXTERNAL.as_bytes(), false),
+    ];
+    let bytes = archive(&files).map_err(|e| format!("cannot write the archive: {e}"))?;
+    Ok((bytes, PackageInfo { model_identifier: id, guid, variables: table.vars.len() }))
 }
 
 fn index_html(scene: &ancf_shell::Scene, t: &Table, id: &str, guid: &str) -> String {
@@ -219,317 +232,58 @@ libc.so.6, libm.so.6, libgcc_s.so.1 and the dynamic loader (glibc 2.34 or newer 
 Debian 12). Nothing else is loaded at run time; no network, no files outside resources/.
 ";
 
-// ------------------------------------------------------------------------- a minimal ZIP writer
-
-/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320).
-pub fn crc32(data: &[u8]) -> u32 {
-    let mut table = [0u32; 256];
-    for (i, e) in table.iter_mut().enumerate() {
-        let mut c = i as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
-        }
-        *e = c;
-    }
-    let mut c = 0xFFFF_FFFFu32;
-    for &b in data {
-        c = table[((c ^ b as u32) & 0xFF) as usize] ^ (c >> 8);
-    }
-    !c
+/// Options of every entry: deflated, the fixed timestamp 1980-01-01 00:00 (the earliest a ZIP
+/// can hold) and Unix permissions, so that the same files give the same archive.
+fn entry_options(mode: u32) -> SimpleFileOptions {
+    SimpleFileOptions::default()
+        .compression_method(CompressionMethod::Deflated)
+        .last_modified_time(DateTime::default())
+        .unix_permissions(mode)
 }
 
-/// Raw DEFLATE (RFC 1951) with the fixed Huffman code and greedy LZ77 matching (32 KiB window,
-/// hash chains): a small, dependency-free compressor, good enough for shared libraries and XML.
-pub fn deflate(data: &[u8]) -> Vec<u8> {
-    const LEN_BASE: [u16; 29] = [
-        3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227,
-        258,
-    ];
-    const LEN_EXTRA: [u8; 29] = [0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0];
-    const DIST_BASE: [u16; 30] = [
-        1, 2, 3, 4, 5, 7, 9, 13, 17, 25, 33, 49, 65, 97, 129, 193, 257, 385, 513, 769, 1025, 1537, 2049, 3073, 4097,
-        6145, 8193, 12289, 16385, 24577,
-    ];
-    const DIST_EXTRA: [u8; 30] =
-        [0, 0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 10, 10, 11, 11, 12, 12, 13, 13];
-    const WINDOW: usize = 32768;
-    const HASH_BITS: u32 = 15;
-    const MAX_CHAIN: usize = 48;
-
-    struct Bits {
-        out: Vec<u8>,
-        acc: u64,
-        n: u32,
-    }
-    impl Bits {
-        /// `count` bits of `v`, least significant first.
-        fn put(&mut self, v: u32, count: u32) {
-            self.acc |= (v as u64) << self.n;
-            self.n += count;
-            while self.n >= 8 {
-                self.out.push(self.acc as u8);
-                self.acc >>= 8;
-                self.n -= 8;
+/// A ZIP archive of `files` (name, bytes, executable) in the given order, each preceded by
+/// entries for its parent folders not yet written.
+pub fn archive(files: &[(String, &[u8], bool)]) -> zip::result::ZipResult<Vec<u8>> {
+    let mut z = ZipWriter::new(Cursor::new(Vec::new()));
+    let mut dirs: Vec<String> = Vec::new();
+    for (name, body, executable) in files {
+        for (k, _) in name.match_indices('/') {
+            let dir = &name[..=k];
+            if !dirs.iter().any(|d| d == dir) {
+                z.add_directory(dir, entry_options(0o755))?;
+                dirs.push(dir.to_string());
             }
         }
-        /// A Huffman code of `len` bits, most significant first.
-        fn code(&mut self, code: u32, len: u32) {
-            let rev = code.reverse_bits() >> (32 - len);
-            self.put(rev, len);
-        }
-        fn literal(&mut self, v: u32) {
-            match v {
-                0..=143 => self.code(0x30 + v, 8),
-                144..=255 => self.code(0x190 + v - 144, 9),
-                256..=279 => self.code(v - 256, 7),
-                _ => self.code(0xC0 + v - 280, 8),
-            }
-        }
-        fn finish(mut self) -> Vec<u8> {
-            if self.n > 0 {
-                self.out.push(self.acc as u8);
-            }
-            self.out
-        }
+        z.start_file(name.as_str(), entry_options(if *executable { 0o755 } else { 0o644 }))?;
+        z.write_all(body)?;
     }
-
-    let mut b = Bits { out: Vec::with_capacity(data.len() / 2 + 64), acc: 0, n: 0 };
-    b.put(1, 1); // BFINAL
-    b.put(1, 2); // BTYPE = 01, fixed Huffman
-    let hash = |i: usize| -> usize {
-        let v = (data[i] as u32) | (data[i + 1] as u32) << 8 | (data[i + 2] as u32) << 16;
-        (v.wrapping_mul(0x9E37_79B1) >> (32 - HASH_BITS)) as usize
-    };
-    let mut head = vec![usize::MAX; 1 << HASH_BITS];
-    let mut prev = vec![usize::MAX; WINDOW];
-    let insert = |i: usize, head: &mut [usize], prev: &mut [usize]| {
-        if i + 2 < data.len() {
-            let h = hash(i);
-            prev[i % WINDOW] = head[h];
-            head[h] = i;
-        }
-    };
-    let mut i = 0;
-    while i < data.len() {
-        let mut best_len = 0;
-        let mut best_dist = 0;
-        if i + 2 < data.len() {
-            let mut cand = head[hash(i)];
-            let mut chain = 0;
-            let max = (data.len() - i).min(258);
-            while cand != usize::MAX && i - cand <= WINDOW && chain < MAX_CHAIN {
-                let mut l = 0;
-                while l < max && data[cand + l] == data[i + l] {
-                    l += 1;
-                }
-                if l > best_len {
-                    best_len = l;
-                    best_dist = i - cand;
-                    if l == max {
-                        break;
-                    }
-                }
-                let p = prev[cand % WINDOW];
-                if p == usize::MAX || p >= cand {
-                    break;
-                }
-                cand = p;
-                chain += 1;
-            }
-        }
-        if best_len >= 3 {
-            let li = LEN_BASE.iter().rposition(|&x| x as usize <= best_len).unwrap();
-            b.literal(257 + li as u32);
-            b.put((best_len - LEN_BASE[li] as usize) as u32, LEN_EXTRA[li] as u32);
-            let di = DIST_BASE.iter().rposition(|&x| x as usize <= best_dist).unwrap();
-            b.code(di as u32, 5);
-            b.put((best_dist - DIST_BASE[di] as usize) as u32, DIST_EXTRA[di] as u32);
-            for k in i..i + best_len {
-                insert(k, &mut head, &mut prev);
-            }
-            i += best_len;
-        } else {
-            b.literal(data[i] as u32);
-            insert(i, &mut head, &mut prev);
-            i += 1;
-        }
-    }
-    b.literal(256);
-    b.finish()
-}
-
-/// Writes a ZIP archive: deflated entries (stored where deflate does not help), UTF-8 names,
-/// Unix permissions and a fixed timestamp (1980-01-01), so the same input gives the same bytes.
-#[derive(Default)]
-pub struct ZipWriter {
-    data: Vec<u8>,
-    central: Vec<u8>,
-    entries: u16,
-    dirs: Vec<String>,
-}
-
-impl ZipWriter {
-    fn header(&mut self, name: &str, body: &[u8], mode: u32) {
-        let crc = crc32(body);
-        let offset = self.data.len() as u32;
-        let size = body.len() as u32;
-        let packed = if body.is_empty() { Vec::new() } else { deflate(body) };
-        let (method, stored): (u16, &[u8]) =
-            if !body.is_empty() && packed.len() < body.len() { (8, &packed) } else { (0, body) };
-        let csize = stored.len() as u32;
-        let n = name.as_bytes();
-        let (time, date) = (0u16, (1 << 5) | 1u16);
-        let d = &mut self.data;
-        d.extend_from_slice(&0x0403_4b50u32.to_le_bytes());
-        d.extend_from_slice(&20u16.to_le_bytes()); // version needed: 2.0
-        d.extend_from_slice(&0x0800u16.to_le_bytes()); // UTF-8 names
-        d.extend_from_slice(&method.to_le_bytes());
-        d.extend_from_slice(&time.to_le_bytes());
-        d.extend_from_slice(&date.to_le_bytes());
-        d.extend_from_slice(&crc.to_le_bytes());
-        d.extend_from_slice(&csize.to_le_bytes());
-        d.extend_from_slice(&size.to_le_bytes());
-        d.extend_from_slice(&(n.len() as u16).to_le_bytes());
-        d.extend_from_slice(&0u16.to_le_bytes());
-        d.extend_from_slice(n);
-        d.extend_from_slice(stored);
-        let c = &mut self.central;
-        c.extend_from_slice(&0x0201_4b50u32.to_le_bytes());
-        c.extend_from_slice(&((3u16 << 8) | 20).to_le_bytes()); // made by: Unix, 2.0
-        c.extend_from_slice(&20u16.to_le_bytes());
-        c.extend_from_slice(&0x0800u16.to_le_bytes());
-        c.extend_from_slice(&method.to_le_bytes());
-        c.extend_from_slice(&time.to_le_bytes());
-        c.extend_from_slice(&date.to_le_bytes());
-        c.extend_from_slice(&crc.to_le_bytes());
-        c.extend_from_slice(&csize.to_le_bytes());
-        c.extend_from_slice(&size.to_le_bytes());
-        c.extend_from_slice(&(n.len() as u16).to_le_bytes());
-        c.extend_from_slice(&0u16.to_le_bytes()); // extra
-        c.extend_from_slice(&0u16.to_le_bytes()); // comment
-        c.extend_from_slice(&0u16.to_le_bytes()); // disk
-        c.extend_from_slice(&0u16.to_le_bytes()); // internal attributes
-        let dos_dir = if name.ends_with('/') { 0x10 } else { 0 };
-        c.extend_from_slice(&((mode << 16) | dos_dir).to_le_bytes());
-        c.extend_from_slice(&offset.to_le_bytes());
-        c.extend_from_slice(n);
-        self.entries += 1;
-    }
-
-    /// Adds a file (and entries for its parent folders).
-    pub fn add(&mut self, name: &str, body: &[u8], executable: bool) {
-        let parts: Vec<&str> = name.split('/').collect();
-        for k in 1..parts.len() {
-            let dir = format!("{}/", parts[..k].join("/"));
-            if !self.dirs.contains(&dir) {
-                self.header(&dir, &[], 0o040755);
-                self.dirs.push(dir);
-            }
-        }
-        self.header(name, body, if executable { 0o100755 } else { 0o100644 });
-    }
-
-    /// The archive bytes.
-    pub fn finish(mut self) -> Vec<u8> {
-        let cd_offset = self.data.len() as u32;
-        let cd_size = self.central.len() as u32;
-        self.data.extend_from_slice(&self.central);
-        let d = &mut self.data;
-        d.extend_from_slice(&0x0605_4b50u32.to_le_bytes());
-        d.extend_from_slice(&0u16.to_le_bytes());
-        d.extend_from_slice(&0u16.to_le_bytes());
-        d.extend_from_slice(&self.entries.to_le_bytes());
-        d.extend_from_slice(&self.entries.to_le_bytes());
-        d.extend_from_slice(&cd_size.to_le_bytes());
-        d.extend_from_slice(&cd_offset.to_le_bytes());
-        d.extend_from_slice(&0u16.to_le_bytes());
-        self.data
-    }
+    Ok(z.finish()?.into_inner())
 }
 
 #[cfg(test)]
 mod tests {
-    #[test]
-    fn crc() {
-        assert_eq!(super::crc32(b"123456789"), 0xCBF4_3926);
-        assert_eq!(super::crc32(b""), 0);
-    }
+    use std::io::Read;
 
-    /// A minimal inflater for one fixed-Huffman block (what `deflate` writes), to check it.
-    fn inflate_fixed(d: &[u8]) -> Vec<u8> {
-        let mut pos = 0usize;
-        let mut bit = |n: u32| -> u32 {
-            let mut v = 0;
-            for k in 0..n {
-                let b = (d[pos / 8] >> (pos % 8)) & 1;
-                v |= (b as u32) << k;
-                pos += 1;
-            }
-            v
-        };
-        assert_eq!(bit(1), 1);
-        assert_eq!(bit(2), 1);
-        const LB: [u32; 29] = [
-            3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195,
-            227, 258,
+    #[test]
+    fn archive_round_trips_with_folders_and_modes() {
+        let big: Vec<u8> = (0..200_000u32).flat_map(|k| (k % 251).to_le_bytes()).collect();
+        let files = [
+            ("a/b/c.txt".to_string(), &b"hello"[..], false),
+            ("a/run.so".to_string(), &big[..], true),
+            ("empty".to_string(), &b""[..], false),
         ];
-        const LE: [u32; 29] = [0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0];
-        let mut out = Vec::new();
-        loop {
-            // read a fixed code MSB-first
-            let mut c = 0u32;
-            for _ in 0..7 {
-                c = (c << 1) | bit(1);
-            }
-            let sym = if c <= 0x17 {
-                256 + c
-            } else {
-                c = (c << 1) | bit(1);
-                if (0x30..=0xBF).contains(&c) {
-                    c - 0x30
-                } else if (0xC0..=0xC7).contains(&c) {
-                    280 + c - 0xC0
-                } else {
-                    c = (c << 1) | bit(1);
-                    144 + c - 0x190
-                }
-            };
-            match sym {
-                0..=255 => out.push(sym as u8),
-                256 => return out,
-                _ => {
-                    let li = (sym - 257) as usize;
-                    let len = LB[li] + bit(LE[li]);
-                    let mut dc = 0;
-                    for _ in 0..5 {
-                        dc = (dc << 1) | bit(1);
-                    }
-                    const DB: [u32; 30] = [
-                        1, 2, 3, 4, 5, 7, 9, 13, 17, 25, 33, 49, 65, 97, 129, 193, 257, 385, 513, 769, 1025, 1537,
-                        2049, 3073, 4097, 6145, 8193, 12289, 16385, 24577,
-                    ];
-                    let (base, extra) = (DB[dc as usize], if dc < 4 { 0 } else { (dc - 2) / 2 });
-                    let dist = base + bit(extra);
-                    for _ in 0..len {
-                        let b = out[out.len() - dist as usize];
-                        out.push(b);
-                    }
-                }
-            }
+        let bytes = super::archive(&files).unwrap();
+        let mut z = zip::ZipArchive::new(std::io::Cursor::new(bytes)).unwrap();
+        let names: Vec<String> = (0..z.len()).map(|i| z.by_index(i).unwrap().name().unwrap().to_string()).collect();
+        assert_eq!(names, ["a/", "a/b/", "a/b/c.txt", "a/run.so", "empty"]);
+        for (name, body, executable) in &files {
+            let mut f = z.by_name(name).unwrap();
+            assert_eq!(f.compression(), zip::CompressionMethod::Deflated);
+            assert_eq!(f.unix_mode().unwrap() & 0o777, if *executable { 0o755 } else { 0o644 });
+            let mut back = Vec::new();
+            f.read_to_end(&mut back).unwrap();
+            assert_eq!(&back, body);
         }
-    }
-
-    #[test]
-    fn deflate_round_trips() {
-        let mut data = Vec::new();
-        for k in 0..20000u32 {
-            data.extend_from_slice(format!("line {} of {} ", k % 97, k * 7 % 13).as_bytes());
-            data.push((k.wrapping_mul(2654435761) >> 24) as u8);
-        }
-        for d in [&b""[..], b"a", b"aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa", b"abcabcabcabd", &data[..]] {
-            let z = super::deflate(d);
-            assert_eq!(inflate_fixed(&z), d);
-        }
-        assert!(super::deflate(&data).len() < data.len() / 2);
+        assert!(z.by_name("a/").unwrap().is_dir());
     }
 }
