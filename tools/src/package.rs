@@ -9,6 +9,7 @@
 //! resources/<scene file name>           the scene, verbatim (the binary reads it)
 //! documentation/index.html              the variables, units and behaviour
 //! documentation/licenses/...            licence of this crate and the statically linked crates
+//!                                       (tools/licenses/third-party.txt)
 //! documentation/externalDependencies.txt
 //! ```
 //! The library is found with `--lib`, else `$ANCF_SHELL_LIB`, else `libancf_shell.so` beside
@@ -217,15 +218,9 @@ IN CONTRACT, STRICT LIABILITY, OR TORT (INCLUDING NEGLIGENCE OR OTHERWISE) ARISI
 OF THE USE OF THIS SOFTWARE, EVEN IF ADVISED OF THE POSSIBILITY OF SUCH DAMAGE.
 ";
 
-const THIRD_PARTY: &str = "Rust crates statically linked into binaries/linux64/*.so, with their licences
-(full texts in each crate's source distribution on crates.io):
-
-faer, faer-traits, pulp, gemm*, dyn-stack, equator, reborrow   MIT
-nalgebra, simba, num-*                                          Apache-2.0 (nalgebra), MIT OR Apache-2.0
-serde, serde_json, itoa, ryu, memchr                            MIT OR Apache-2.0
-libc                                                            MIT OR Apache-2.0
-the Rust standard library                                       MIT OR Apache-2.0
-";
+/// Name, version and licence of every crate statically linked into the library, from the
+/// dependency tree (`cargo metadata`): `tools/tests/third_party.rs` fails when it is stale.
+const THIRD_PARTY: &str = include_str!("../licenses/third-party.txt");
 
 const EXTERNAL: &str = "binaries/linux64/*.so needs only system libraries present on every glibc Linux:
 libc.so.6, libm.so.6, libgcc_s.so.1 and the dynamic loader (glibc 2.34 or newer when built on

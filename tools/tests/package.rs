@@ -1,5 +1,5 @@
 //! The `.fmu` archive: the same input gives the same bytes (fixed timestamps, fixed order), the
-//! layout of docs/fmi.md.
+//! layout of docs/fmi.md, and the licence files.
 
 use ancf_shell_tools::package::package;
 use std::io::Read;
@@ -73,6 +73,8 @@ fn the_archive_has_the_documented_layout() {
     };
     assert_eq!(read(&mut z, "binaries/linux64/iso_plate.so"), std::fs::read(&lib).unwrap());
     assert_eq!(read(&mut z, "resources/iso_plate.json"), std::fs::read(repo("fmu/scenes/iso_plate.json")).unwrap());
+    let third_party = read(&mut z, "documentation/licenses/third-party.txt");
+    assert_eq!(third_party, std::fs::read(repo("tools/licenses/third-party.txt")).unwrap());
     let xml = String::from_utf8(read(&mut z, "modelDescription.xml")).unwrap();
     assert!(xml.contains(&format!("guid=\"{}\"", info.guid)));
 }
