@@ -5,7 +5,7 @@
 //! The public API is small: a [`Scene`] (the JSON input, [`scene`]) builds a [`Simulation`],
 //! which advances in time ([`Simulation::advance`]) or solves statically
 //! ([`Simulation::solve_static`]) and reports the scene's named outputs
-//! ([`Simulation::outputs`]); [`run()`] drives a whole scene and [`csv`] formats its rows. The
+//! ([`Simulation::outputs`]); [`run()`] drives a whole scene and collects its rows. The
 //! FMI 2.0 functions are the library's C API (`include/ancf_shell.h`).
 //!
 //! ```no_run
@@ -39,7 +39,6 @@ pub mod scene;
 mod simulation;
 
 pub use model::ModelError;
-pub use output::csv;
 pub use run::{run, RunResult};
 pub use scene::{Scene, SceneError};
 pub use simulation::{Simulation, SolveError, State, StaticStep, Stats};

@@ -1,5 +1,5 @@
 //! Named outputs of a simulation (node positions, displacements, velocities, gradients,
-//! reactions of constraints, energies) and CSV writing.
+//! reactions of constraints, energies). The CLI writes them as CSV (the tools crate).
 
 use crate::math::*;
 use crate::model::Quantity;
@@ -51,24 +51,4 @@ impl Simulation {
     pub fn outputs(&self) -> Vec<f64> {
         (0..self.model.outputs.len()).map(|i| self.output(i)).collect()
     }
-}
-
-/// Writes `time,<names>` and rows to CSV text (17 significant digits: rows round-trip).
-pub fn csv(names: &[String], rows: &[(f64, Vec<f64>)]) -> String {
-    let mut s = String::from("time");
-    for n in names {
-        s.push(',');
-        s.push_str(n);
-    }
-    s.push('\n');
-    for (t, v) in rows {
-        // exact (shortest round-trip) times: the communication points k * interval, which an
-        // FMI master reproduces bit for bit
-        s.push_str(&format!("{t:e}"));
-        for x in v {
-            s.push_str(&format!(",{x:e}"));
-        }
-        s.push('\n');
-    }
-    s
 }

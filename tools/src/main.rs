@@ -1,21 +1,96 @@
-//! Command line: `ancf-shell run SCENE [--out FILE.csv] [--set path=value ...] [--quiet]`.
+//! Command line (clap): `ancf-shell run SCENE [--out FILE.csv] [--set path=value ...]
+//! [--quiet]`, `package`, `bench`, `extremes` and `completions`.
 
 use ancf_shell::linsolve::Method;
 use ancf_shell::model::Model;
-use ancf_shell::{csv, run, Scene, Simulation};
-use std::io::{IsTerminal, Write};
-use std::path::PathBuf;
+use ancf_shell::{run, RunResult, Scene, Simulation};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-const USAGE: &str = "usage:
-  ancf-shell run SCENE.json [--out FILE.csv] [--set path.to.field=value ...] [--quiet]
-      Runs the scene; writes a CSV (time,<outputs>) and prints a summary.
-  ancf-shell package SCENE.json --out FILE.fmu [--lib libancf_shell.so]
-      Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).
-  ancf-shell bench kernels|strip|scaling [sizes] [threads]|linear [sizes]|cases|accuracy|fmu
-      Benchmarks (BENCHMARKS.md).
-  ancf-shell extremes [--quick]
-      Runs the extremes matrix and prints the tables of docs/extremes.md.";
+/// Nonlinear ANCF shell finite-element solver: runs JSON scenes and packages them as FMI 2.0
+/// Co-Simulation FMUs.
+#[derive(Parser)]
+#[command(name = "ancf-shell", version, arg_required_else_help = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs the scene; writes a CSV (time,<outputs>) and prints a summary.
+    Run(RunArgs),
+    /// Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).
+    Package(PackageArgs),
+    /// Benchmarks (BENCHMARKS.md).
+    Bench(BenchArgs),
+    /// Runs the extremes matrix and prints the tables of docs/extremes.md.
+    Extremes {
+        /// Only the fast corners.
+        #[arg(long)]
+        quick: bool,
+    },
+    /// Prints a shell completion script (e.g. `ancf-shell completions bash > /etc/bash_completion.d/ancf-shell`).
+    Completions {
+        /// The shell to complete in.
+        shell: clap_complete::Shell,
+    },
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// The scene (JSON, docs/scene.md).
+    #[arg(value_name = "SCENE.json")]
+    scene: PathBuf,
+    /// Writes the CSV here (without it, no CSV is written).
+    #[arg(short, long, value_name = "FILE.csv")]
+    out: Option<PathBuf>,
+    /// Overrides a scene field (repeatable, applied in order).
+    #[arg(long = "set", value_name = "path.to.field=value")]
+    sets: Vec<String>,
+    /// No progress display (shown on stderr only when it is a terminal).
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct PackageArgs {
+    /// The scene (JSON).
+    #[arg(value_name = "SCENE.json")]
+    scene: PathBuf,
+    /// The FMU to write.
+    #[arg(short, long, value_name = "FILE.fmu")]
+    out: PathBuf,
+    /// The library to package [default: $ANCF_SHELL_LIB, else libancf_shell.so beside this program].
+    #[arg(long, value_name = "libancf_shell.so")]
+    lib: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// What to measure.
+    #[arg(value_enum, default_value_t = Bench::Kernels)]
+    what: Bench,
+    /// Arguments of the benchmark (scaling: sizes and threads, e.g. `8,16,32 1`; linear: sizes).
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    args: Vec<String>,
+}
+
+/// The benchmarks of `ancf-shell bench`.
+#[derive(Clone, Copy, ValueEnum)]
+enum Bench {
+    Kernels,
+    Strip,
+    Scaling,
+    Linear,
+    Cases,
+    Accuracy,
+    Fmu,
+    FmuSteps,
+}
 
 /// Measurement overrides of the tools (never read by the library): `ANCF_KERNEL_SIMD=0|1|2`
 /// caps the element kernel's SIMD copy (portable, AVX2, AVX-512).
@@ -33,95 +108,75 @@ fn linear_method_override() -> Option<Method> {
 
 fn main() -> ExitCode {
     apply_kernel_override();
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.first().map(String::as_str) {
-        Some("run") => cmd_run(&args[1..]),
-        Some("package") => ancf_shell_tools::package::cli(&args[1..]),
-        Some("bench") => cmd_bench(&args[1..]),
-        Some("extremes") => {
-            ancf_shell_tools::extremes::sweep(args.iter().any(|a| a == "--quick"));
+    match Cli::parse().command {
+        Command::Run(args) => cmd_run(&args),
+        Command::Package(p) => ancf_shell_tools::package::cli(&p.scene, &p.out, p.lib),
+        Command::Bench(b) => cmd_bench(b),
+        Command::Extremes { quick } => {
+            ancf_shell_tools::extremes::sweep(quick);
             ExitCode::SUCCESS
         }
-        Some("-h") | Some("--help") | Some("help") => {
-            println!("{USAGE}");
+        Command::Completions { shell } => {
+            clap_complete::generate(shell, &mut Cli::command(), "ancf-shell", &mut std::io::stdout());
             ExitCode::SUCCESS
-        }
-        _ => {
-            eprintln!("{USAGE}");
-            ExitCode::from(2)
         }
     }
 }
 
-fn cmd_run(args: &[String]) -> ExitCode {
-    let mut scene_path: Option<PathBuf> = None;
-    let mut out: Option<PathBuf> = None;
-    let mut sets = Vec::new();
-    let mut quiet = false;
-    let mut i = 0;
-    while i < args.len() {
-        match args[i].as_str() {
-            "--out" | "-o" => {
-                i += 1;
-                match args.get(i) {
-                    Some(p) => out = Some(PathBuf::from(p)),
-                    None => return fail("--out needs a file name"),
-                }
-            }
-            "--set" => {
-                i += 1;
-                match args.get(i) {
-                    Some(s) => sets.push(s.clone()),
-                    None => return fail("--set needs path.to.field=value"),
-                }
-            }
-            "--quiet" | "-q" => quiet = true,
-            s if s.starts_with("--set=") => sets.push(s["--set=".len()..].to_string()),
-            s if s.starts_with('-') => return fail(&format!("unknown option {s}\n{USAGE}")),
-            s => {
-                if scene_path.is_some() {
-                    return fail(&format!("unexpected argument {s}\n{USAGE}"));
-                }
-                scene_path = Some(PathBuf::from(s));
-            }
-        }
-        i += 1;
-    }
-    let Some(scene_path) = scene_path else { return fail(USAGE) };
-    let scene = match Scene::load(&scene_path, &sets) {
-        Ok(s) => s,
-        Err(e) => return fail(&format!("{e}")),
-    };
+/// The simulation of a scene, with the linear-solver override applied.
+fn simulation(args: &RunArgs) -> Result<Simulation, String> {
+    let scene = Scene::load(&args.scene, &args.sets).map_err(|e| e.to_string())?;
     let built = match linear_method_override() {
         Some(m) => Model::new(&scene).map(|model| Simulation::with_linear_method(model, m)),
         None => Simulation::new(&scene),
     };
-    let mut sim = match built {
-        Ok(s) => s,
-        Err(e) => return fail(&format!("{e}")),
-    };
-    let show = !quiet && std::io::stderr().is_terminal();
-    let result = run(&mut sim, |f| {
-        if show {
-            eprint!("\r{:5.1} %", 100.0 * f);
-            let _ = std::io::stderr().flush();
-        }
-    });
-    if show {
-        eprint!("\r        \r");
+    built.map_err(|e| e.to_string())
+}
+
+/// The progress bar of a run on stderr: hidden with `--quiet` and when stderr is no terminal.
+fn progress_bar(quiet: bool) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
     }
+    let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
+    let style = ProgressStyle::with_template("{bar:40} {percent:>3} %  {elapsed} elapsed, {eta} left")
+        .expect("a valid progress template");
+    bar.set_style(style);
+    bar
+}
+
+fn cmd_run(args: &RunArgs) -> ExitCode {
+    let mut sim = match simulation(args) {
+        Ok(s) => s,
+        Err(e) => return fail(&e),
+    };
+    let bar = progress_bar(args.quiet);
+    let result = run(&mut sim, |f| bar.set_position((1000.0 * f).round() as u64));
+    bar.finish_and_clear();
     let res = match result {
         Ok(r) => r,
         Err(e) => return fail(&format!("{e}")),
     };
-    if let Some(p) = &out {
-        if let Err(e) = std::fs::write(p, csv(&res.names, &res.rows)) {
+    if let Some(p) = &args.out {
+        if let Err(e) = write_csv(p, &res) {
             return fail(&format!("cannot write {}: {e}", p.display()));
         }
     }
+    summary(&args.scene, &sim, &res, args.out.as_deref());
+    ExitCode::SUCCESS
+}
+
+/// Writes the rows of a run as CSV.
+fn write_csv(path: &Path, res: &RunResult) -> Result<(), String> {
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    ancf_shell_tools::output::write_csv(std::io::BufWriter::new(file), &res.names, &res.rows).map_err(|e| e.to_string())
+}
+
+/// Prints the size, the solver counters, the times and the final outputs of a run.
+fn summary(scene: &Path, sim: &Simulation, res: &RunResult, out: Option<&Path>) {
     let st = &sim.stats;
     let (nodes, elements, unknowns) = sim.size();
-    println!("scene        {}", scene_path.display());
+    println!("scene        {}", scene.display());
     println!("model        {nodes} nodes, {elements} elements, {unknowns} unknowns");
     println!("steps        {} ({} cut-backs)", st.steps, st.cutbacks);
     println!(
@@ -141,10 +196,9 @@ fn cmd_run(args: &[String]) -> ExitCode {
             println!("  {n:<14} {x:.9}");
         }
     }
-    if let Some(p) = &out {
+    if let Some(p) = out {
         println!("csv          {}", p.display());
     }
-    ExitCode::SUCCESS
 }
 
 fn fail(msg: &str) -> ExitCode {
@@ -152,8 +206,10 @@ fn fail(msg: &str) -> ExitCode {
     ExitCode::FAILURE
 }
 
-fn cmd_bench(args: &[String]) -> ExitCode {
-    match ancf_shell_tools::bench_tables::cli(args) {
+fn cmd_bench(b: BenchArgs) -> ExitCode {
+    let name = b.what.to_possible_value().expect("every benchmark has a name").get_name().to_string();
+    let args: Vec<String> = std::iter::once(name).chain(b.args).collect();
+    match ancf_shell_tools::bench_tables::cli(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => fail(&e),
     }

@@ -23,57 +23,14 @@ use std::process::ExitCode;
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
-const USAGE: &str = "usage: ancf-shell package SCENE.json --out FILE.fmu [--lib libancf_shell.so]";
-
-/// CLI entry point.
-pub fn cli(args: &[String]) -> ExitCode {
-    let mut scene: Option<PathBuf> = None;
-    let mut out: Option<PathBuf> = None;
-    let mut lib: Option<PathBuf> = None;
-    let mut i = 0;
-    while i < args.len() {
-        match args[i].as_str() {
-            "--out" | "-o" | "--lib" => {
-                let flag = args[i].clone();
-                i += 1;
-                let Some(v) = args.get(i) else {
-                    eprintln!("ancf-shell package: {flag} needs a value\n{USAGE}");
-                    return ExitCode::from(2);
-                };
-                if flag == "--lib" {
-                    lib = Some(PathBuf::from(v));
-                } else {
-                    out = Some(PathBuf::from(v));
-                }
-            }
-            "-h" | "--help" => {
-                println!("{USAGE}");
-                return ExitCode::SUCCESS;
-            }
-            s if s.starts_with('-') => {
-                eprintln!("ancf-shell package: unknown option {s}\n{USAGE}");
-                return ExitCode::from(2);
-            }
-            s => {
-                if scene.is_some() {
-                    eprintln!("ancf-shell package: unexpected argument {s}\n{USAGE}");
-                    return ExitCode::from(2);
-                }
-                scene = Some(PathBuf::from(s));
-            }
-        }
-        i += 1;
-    }
-    let (Some(scene), Some(out)) = (scene, out) else {
-        eprintln!("{USAGE}");
-        return ExitCode::from(2);
-    };
+/// CLI entry point: packages `scene` into `out` with the library `lib` (or the default one).
+pub fn cli(scene: &Path, out: &Path, lib: Option<PathBuf>) -> ExitCode {
     let lib = lib.or_else(|| std::env::var_os("ANCF_SHELL_LIB").map(PathBuf::from)).or_else(default_library);
     let Some(lib) = lib else {
         eprintln!("ancf-shell package: cannot find libancf_shell.so beside the executable; build it (cargo build --release) or pass --lib");
         return ExitCode::FAILURE;
     };
-    match package(&scene, &lib, &out) {
+    match package(scene, &lib, out) {
         Ok(info) => {
             println!("fmu          {}", out.display());
             println!("model        {} (GUID {})", info.model_identifier, info.guid);
