@@ -34,6 +34,11 @@ macro_rules! internal_modules {
 
 internal_modules!(analysis, assembly, element, fmi, linsolve, material, math, mesh, model, output, problem, section);
 
+// cbindgen, which writes include/ancf_shell.h from src/fmi/ffi.rs, does not expand macros: this
+// declaration, never compiled, shows it the FMI layer.
+#[cfg(cbindgen)]
+mod fmi;
+
 pub mod run;
 pub mod scene;
 mod simulation;

@@ -7,7 +7,6 @@
 
 // The C types and constants of the standard, complete: not all are used by the exports.
 #![cfg_attr(not(feature = "internals"), allow(dead_code))]
-
 #![allow(non_camel_case_types, non_snake_case, non_upper_case_globals)]
 
 use std::ffi::{c_char, c_int, c_uint, c_void};

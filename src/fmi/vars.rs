@@ -5,8 +5,8 @@
 //! Value references are numbered 0, 1, 2, ... in table order (`time` is 0), unique across all
 //! base types.
 
-use crate::model::{InputKind, Model};
 use crate::model::Quantity;
+use crate::model::{InputKind, Model};
 use crate::scene::{AnalysisSpec, DynamicSpec, MaterialSpec, Scene, StaticSpec};
 
 /// Causality of a variable.

@@ -1,5 +1,5 @@
-"""The C side: the generated header is current and agrees with the official fmi2Functions.h,
-and the C harness (c_tests/harness.c) passes, also under valgrind."""
+"""The C side: the generated header is current, usable on its own and agrees with the official
+fmi2Functions.h, and the C harness (c_tests/harness.c) passes, also under valgrind."""
 import os
 import re
 import pathlib
@@ -46,13 +46,67 @@ def test_header_agrees_with_official_fmi2_headers(tmp_path):
     r = subprocess.run(args + [str(ROOT / "c_tests" / "abi_check.c")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     # and a wrong prototype is caught
-    bad = tmp_path / "bad"
-    bad.mkdir()
-    (bad / "ancf_shell.h").write_text(HEADER.read_text().replace("size_t nvr,", "int nvr,", 1))
-    shutil.copy(ROOT / "c_tests" / "abi_check.c", bad / "abi_check.c")
-    r = subprocess.run([cc(), "-std=c11", f"-I{FMI_HEADERS}", f"-I{bad}", "-fsyntax-only", str(bad / "abi_check.c")],
-                       capture_output=True, text=True)
+    r = abi_check_with(tmp_path, HEADER, "size_t nvr,", "int nvr,")
     assert r.returncode != 0 and "conflicting types" in r.stderr
+
+
+def abi_check_with(tmp_path, header, old, new):
+    """c_tests/abi_check.c compiled with a copy of include/ in which `header` has `old` replaced
+    by `new`."""
+    bad = tmp_path / "bad"
+    shutil.copytree(ROOT / "include", bad, dirs_exist_ok=True)
+    text = header.read_text()
+    assert old in text, old
+    (bad / header.name).write_text(text.replace(old, new, 1))
+    shutil.copy(ROOT / "c_tests" / "abi_check.c", bad / "abi_check.c")
+    return subprocess.run([cc(), "-std=c11", "-Wall", "-Werror", f"-I{FMI_HEADERS}", f"-I{bad}", "-fsyntax-only",
+                           str(bad / "abi_check.c")], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("old,new,error", [
+    ("typedef double fmi2Real;", "typedef float fmi2Real;", "conflicting types for 'fmi2Real'"),
+    ("typedef void (*fmi2CallbackFreeMemory)(void *obj);", "typedef void (*fmi2CallbackFreeMemory)(const void *obj);",
+     "conflicting types for 'fmi2CallbackFreeMemory'"),
+    ("fmi2String category,", "fmi2String category, int level,", "conflicting types for 'fmi2CallbackLogger'"),
+    ("#define fmi2True 1", "#define fmi2True 2", "\"fmi2True\" redefined"),
+    ("    fmi2Discard,\n    fmi2Error,", "    fmi2Error,\n    fmi2Discard,", "fmi2Discard differs"),
+    ("    fmi2Pending\n", "    fmi2Pending,\n    fmi2Wide = 0x100000000\n", "the size of fmi2Status differs"),
+    ("    fmi2CallbackFreeMemory freeMemory;\n    fmi2StepFinished stepFinished;",
+     "    fmi2StepFinished stepFinished;\n    fmi2CallbackFreeMemory freeMemory;", "freeMemory differs"),
+], ids=["scalar", "callback", "logger", "macro", "enumerator", "enum size", "struct field"])
+def test_a_type_that_differs_from_the_standard_is_caught(tmp_path, old, new, error):
+    """The project's FMI 2.0 types (include/ancf_shell_fmi2_types.h) are checked one by one:
+    a wrong typedef, macro, enumerator or field does not compile."""
+    r = abi_check_with(tmp_path, ROOT / "include" / "ancf_shell_fmi2_types.h", old, new)
+    assert r.returncode != 0 and error in r.stderr.replace("\u2018", "'").replace("\u2019", "'"), r.stderr
+
+
+SELF_CONTAINED = """#include "ancf_shell.h"
+int main(void) {
+    fmi2CallbackFunctions cb = {0, 0, 0, 0, 0};
+    fmi2Status (*step)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) = fmi2DoStep;
+    (void)cb;
+    return step == 0 ? (int)fmi2Error : (int)fmi2OK;
+}
+"""
+
+
+@pytest.mark.parametrize("lang,std", [("c", "c99"), ("c", "c11"), ("c++", "c++11"), ("c++", "c++17")])
+@pytest.mark.parametrize("official_first", [False, True], ids=["alone", "after fmi2Functions.h"])
+def test_header_is_self_contained(tmp_path, lang, std, official_first):
+    """include/ancf_shell.h needs nothing but include/ (C99 or later, C++11 or later), and may
+    follow the standard's fmi2Functions.h (C11 or later, C++)."""
+    if official_first and std == "c99":
+        pytest.skip("a repeated typedef needs C11")
+    compiler = cc() if lang == "c" else (shutil.which("c++") or shutil.which("g++"))
+    if compiler is None:
+        pytest.skip("no C++ compiler")
+    src = tmp_path / ("main.c" if lang == "c" else "main.cpp")
+    src.write_text(('#include "fmi2Functions.h"\n' if official_first else "") + SELF_CONTAINED)
+    extra = [f"-I{FMI_HEADERS}"] if official_first else []
+    r = subprocess.run([compiler, f"-std={std}", "-Wall", "-Wextra", "-pedantic", "-Werror", f"-I{ROOT / 'include'}",
+                        *extra, "-fsyntax-only", str(src)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
 
 
 @pytest.fixture(scope="module")
