@@ -24,6 +24,10 @@ fi
 if [ ! -x "$venv/bin/fmutool" ]; then
   "$venv/bin/pip" install --quiet fmu-manipulation-toolbox || echo "note: fmu-manipulation-toolbox did not install; fmutool checks will be skipped"
 fi
+# cmake builds the C++ example against the installed library (test_cpp_example.py)
+if ! command -v cmake >/dev/null 2>&1 && [ ! -x "$venv/bin/cmake" ]; then
+  "$venv/bin/pip" install --quiet cmake || echo "note: cmake did not install; the C++ example's CMake build will be skipped"
+fi
 # cbindgen checks that the committed include/ancf_shell.h is current (pinned version: the output
 # of other versions may differ in form)
 if ! command -v cbindgen >/dev/null 2>&1 && [ "${ANCF_SKIP_CBINDGEN:-0}" != 1 ]; then
