@@ -42,10 +42,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     })?;
     println!("{} increments", steps.len());
 
-    // The whole run as the CLI does it, as CSV text.
+    // The whole run as the CLI does it: a row per load increment.
     let scene = Scene::load(&scenes.join("iso_plate_static.json"), &[])?;
     let mut sim = Simulation::new(&scene)?;
     let result = ancf_shell::run(&mut sim, |_| {})?;
-    print!("{}", ancf_shell::csv(&result.names, &result.rows));
+    println!("{:?}", result.names);
+    for (load_factor, values) in &result.rows {
+        println!("{load_factor} {values:?}");
+    }
     Ok(())
 }
