@@ -28,6 +28,20 @@ impl std::fmt::Display for SceneError {
 
 impl std::error::Error for SceneError {}
 
+/// Largest magnitude of a scene number that enters the element's products (moduli, densities,
+/// thicknesses, lengths, coordinates, loads). The element multiplies a handful of them (a
+/// modulus by the fourth power of an inverse length in its constitutive matrix, by an area and
+/// a thickness in its energy), so values up to 1e100 keep every product inside the range of a
+/// double (1e308) once the derived products below are within bounds too.
+pub const MAGNITUDE_MAX: f64 = 1e100;
+/// Smallest magnitude of a positive scale (modulus, density, thickness, length, mass): smaller
+/// ones underflow in the same products.
+pub const MAGNITUDE_MIN: f64 = 1e-100;
+/// Bound of the derived products of a material with the mesh and the laminate (log10): each
+/// must lie within [1e-250, 1e250], a margin of 1e58 to the double range for the sums and
+/// squares the solver forms from them (norms of residuals, Newton matrices).
+const PRODUCT_LG: f64 = 250.0;
+
 fn positive(path: &str, v: f64) -> Result<(), SceneError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -43,6 +57,37 @@ fn finite(path: &str, v: &[f64]) -> Result<(), SceneError> {
     }
 }
 
+/// Finite and of magnitude at most [`MAGNITUDE_MAX`] (signed quantities: coordinates, loads).
+fn bounded(path: &str, v: &[f64]) -> Result<(), SceneError> {
+    finite(path, v)?;
+    match v.iter().find(|x| x.abs() > MAGNITUDE_MAX) {
+        Some(x) => Err(SceneError::new(
+            path,
+            format!(
+                "value {x:e} is not allowed: it overflows the element's products (magnitudes must be at most 1e100)"
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A positive scale (modulus, density, thickness, length) within [`MAGNITUDE_MIN`,
+/// `MAGNITUDE_MAX`].
+fn scale(path: &str, v: f64) -> Result<(), SceneError> {
+    positive(path, v)?;
+    let what = if v > MAGNITUDE_MAX {
+        "overflows"
+    } else if v < MAGNITUDE_MIN {
+        "underflows"
+    } else {
+        return Ok(());
+    };
+    Err(SceneError::new(
+        path,
+        format!("value {v:e} is not allowed: it {what} the element's products (it must be within [1e-100, 1e100])"),
+    ))
+}
+
 fn count(path: &str, n: usize, lo: usize, hi: usize) -> Result<(), SceneError> {
     if n < lo || n > hi {
         Err(SceneError::new(path, format!("value {n} is not allowed: must be in {lo}..={hi}")))
@@ -52,7 +97,7 @@ fn count(path: &str, n: usize, lo: usize, hi: usize) -> Result<(), SceneError> {
 }
 
 fn nonzero_vec(path: &str, v: &[f64; 3]) -> Result<(), SceneError> {
-    finite(path, v)?;
+    bounded(path, v)?;
     if v.iter().all(|x| *x == 0.0) {
         return Err(SceneError::new(path, "the zero vector is not allowed here"));
     }
@@ -61,10 +106,11 @@ fn nonzero_vec(path: &str, v: &[f64; 3]) -> Result<(), SceneError> {
 
 pub(crate) fn check_profile(path: &str, p: &Profile) -> Result<(), SceneError> {
     match p {
-        Profile::Constant(v) => finite(path, &[*v]),
-        Profile::Step { t0, value } => finite(path, &[*t0, *value]),
+        Profile::Constant(v) => bounded(path, &[*v]),
+        Profile::Step { t0, value } => finite(path, &[*t0]).and(bounded(path, &[*value])),
         Profile::Ramp { t0, t1, value } => {
-            finite(path, &[*t0, *t1, *value])?;
+            finite(path, &[*t0, *t1])?;
+            bounded(path, &[*value])?;
             if t1 <= t0 {
                 return Err(SceneError::new(&format!("{path}.ramp.t1"), format!("value {t1} must be > t0 = {t0}")));
             }
@@ -76,6 +122,7 @@ pub(crate) fn check_profile(path: &str, p: &Profile) -> Result<(), SceneError> {
             }
             for (i, r) in rows.iter().enumerate() {
                 finite(&format!("{path}.table.{i}"), r)?;
+                bounded(&format!("{path}.table.{i}.1"), &[r[1]])?;
                 if i > 0 && r[0] <= rows[i - 1][0] {
                     return Err(SceneError::new(
                         &format!("{path}.table.{i}"),
@@ -85,7 +132,10 @@ pub(crate) fn check_profile(path: &str, p: &Profile) -> Result<(), SceneError> {
             }
             Ok(())
         }
-        Profile::Sine { amplitude, frequency, phase } => finite(path, &[*amplitude, *frequency, *phase]),
+        Profile::Sine { amplitude, frequency, phase } => {
+            finite(path, &[*frequency, *phase])?;
+            bounded(&format!("{path}.sine.amplitude"), &[*amplitude])
+        }
     }
 }
 
@@ -96,6 +146,7 @@ impl Scene {
         self.validate_mesh()?;
         self.validate_materials()?;
         self.validate_section()?;
+        self.validate_products()?;
         self.validate_node_sets()?;
         let constraints = self.validate_constraints()?;
         self.validate_loads()?;
@@ -108,21 +159,21 @@ impl Scene {
     fn validate_mesh(&self) -> Result<(), SceneError> {
         match &self.mesh {
             MeshSpec::Plate(p) => {
-                finite("mesh.plate.origin", &p.origin)?;
+                bounded("mesh.plate.origin", &p.origin)?;
                 nonzero_vec("mesh.plate.x_axis", &p.x_axis)?;
                 nonzero_vec("mesh.plate.y_axis", &p.y_axis)?;
                 let c = crate::math::cross(&p.x_axis, &p.y_axis);
                 if crate::math::norm(&c) <= 1e-9 * crate::math::norm(&p.x_axis) * crate::math::norm(&p.y_axis) {
                     return Err(SceneError::new("mesh.plate.y_axis", "must not be parallel to x_axis"));
                 }
-                positive("mesh.plate.length_x", p.length_x)?;
-                positive("mesh.plate.length_y", p.length_y)?;
+                scale("mesh.plate.length_x", p.length_x)?;
+                scale("mesh.plate.length_y", p.length_y)?;
                 count("mesh.plate.nx", p.nx, 1, 4096)?;
                 count("mesh.plate.ny", p.ny, 1, 4096)?;
             }
             MeshSpec::CylinderPanel(c) => {
-                positive("mesh.cylinder_panel.radius", c.radius)?;
-                positive("mesh.cylinder_panel.length", c.length)?;
+                scale("mesh.cylinder_panel.radius", c.radius)?;
+                scale("mesh.cylinder_panel.length", c.length)?;
                 positive("mesh.cylinder_panel.angle_deg", c.angle_deg)?;
                 if c.angle_deg > 360.0 {
                     return Err(SceneError::new(
@@ -141,7 +192,7 @@ impl Scene {
                     return Err(SceneError::new("mesh.explicit.elements", "an empty mesh is not allowed"));
                 }
                 for (i, n) in m.nodes.iter().enumerate() {
-                    finite(&format!("mesh.explicit.nodes.{i}.position"), &n.position)?;
+                    bounded(&format!("mesh.explicit.nodes.{i}.position"), &n.position)?;
                     nonzero_vec(&format!("mesh.explicit.nodes.{i}.gradient"), &n.gradient)?;
                 }
                 let ids = m.node_ids()?;
@@ -178,8 +229,8 @@ impl Scene {
             let base = format!("materials.{name}");
             match m {
                 MaterialSpec::Isotropic { e, nu, rho } => {
-                    positive(&format!("{base}.isotropic.E"), *e)?;
-                    positive(&format!("{base}.isotropic.rho"), *rho)?;
+                    scale(&format!("{base}.isotropic.E"), *e)?;
+                    scale(&format!("{base}.isotropic.rho"), *rho)?;
                     if !(nu.is_finite() && *nu > -1.0 && *nu < 0.5) {
                         return Err(SceneError::new(
                             &format!("{base}.isotropic.nu"),
@@ -189,13 +240,13 @@ impl Scene {
                 }
                 MaterialSpec::Orthotropic { e, nu, g, rho } => {
                     for (i, v) in e.iter().enumerate() {
-                        positive(&format!("{base}.orthotropic.E.{i}"), *v)?;
+                        scale(&format!("{base}.orthotropic.E.{i}"), *v)?;
                     }
                     for (i, v) in g.iter().enumerate() {
-                        positive(&format!("{base}.orthotropic.G.{i}"), *v)?;
+                        scale(&format!("{base}.orthotropic.G.{i}"), *v)?;
                     }
-                    finite(&format!("{base}.orthotropic.nu"), nu)?;
-                    positive(&format!("{base}.orthotropic.rho"), *rho)?;
+                    bounded(&format!("{base}.orthotropic.nu"), nu)?;
+                    scale(&format!("{base}.orthotropic.rho"), *rho)?;
                 }
             }
             // the stiffness's positive definiteness is checked when the model is built
@@ -219,16 +270,16 @@ impl Scene {
                     ),
                 ));
             }
-            positive(&format!("layers.{i}.thickness"), l.thickness)?;
+            scale(&format!("layers.{i}.thickness"), l.thickness)?;
             finite(&format!("layers.{i}.angle_deg"), &[l.angle_deg])?;
         }
-        if !(self.structural_damping.is_finite() && self.structural_damping >= 0.0) {
+        if !(self.structural_damping.is_finite() && (0.0..=MAGNITUDE_MAX).contains(&self.structural_damping)) {
             return Err(SceneError::new(
                 "structural_damping",
-                format!("value {} is not allowed: must be finite and >= 0 (s)", self.structural_damping),
+                format!("value {} is not allowed: must be finite, >= 0 and at most 1e100 (s)", self.structural_damping),
             ));
         }
-        finite("gravity", &self.gravity)?;
+        bounded("gravity", &self.gravity)?;
         count("element.in_plane_points", self.element.in_plane_points, 1, 5)?;
         count("threads", self.threads, 1, 64)?;
         count("element.thickness_points", self.element.thickness_points, 1, 5)?;
@@ -282,7 +333,7 @@ impl Scene {
                     let p = format!("constraints.{i}.prescribed_motion");
                     self.set_ok(&format!("{p}.set"), set)?;
                     if let Some(c) = center {
-                        finite(&format!("{p}.center"), c)?;
+                        bounded(&format!("{p}.center"), c)?;
                     }
                     if let Some(t) = translation {
                         for (k, pr) in t.iter().enumerate() {
@@ -313,21 +364,21 @@ impl Scene {
             match l {
                 LoadSpec::NodalForce { set, force, profile, .. } => {
                     self.set_ok(&format!("loads.{i}.nodal_force.set"), set)?;
-                    finite(&format!("loads.{i}.nodal_force.force"), force)?;
+                    bounded(&format!("loads.{i}.nodal_force.force"), force)?;
                     check_profile(&format!("loads.{i}.nodal_force.profile"), profile)?;
                 }
                 LoadSpec::NodalMoment { set, moment, profile, .. } => {
                     self.set_ok(&format!("loads.{i}.nodal_moment.set"), set)?;
-                    finite(&format!("loads.{i}.nodal_moment.moment"), moment)?;
+                    bounded(&format!("loads.{i}.nodal_moment.moment"), moment)?;
                     check_profile(&format!("loads.{i}.nodal_moment.profile"), profile)?;
                 }
                 LoadSpec::EdgeLoad { set, force_per_length, profile } => {
                     self.set_ok(&format!("loads.{i}.edge_load.set"), set)?;
-                    finite(&format!("loads.{i}.edge_load.force_per_length"), force_per_length)?;
+                    bounded(&format!("loads.{i}.edge_load.force_per_length"), force_per_length)?;
                     check_profile(&format!("loads.{i}.edge_load.profile"), profile)?;
                 }
                 LoadSpec::Pressure { pressure, profile, .. } => {
-                    finite(&format!("loads.{i}.pressure.pressure"), &[*pressure])?;
+                    bounded(&format!("loads.{i}.pressure.pressure"), &[*pressure])?;
                     check_profile(&format!("loads.{i}.pressure.profile"), profile)?;
                 }
             }
@@ -340,16 +391,17 @@ impl Scene {
         for (i, m) in self.point_masses.iter().enumerate() {
             self.set_ok(&format!("point_masses.{i}.set"), &m.set)?;
             positive(&format!("point_masses.{i}.mass"), m.mass)?;
+            bounded(&format!("point_masses.{i}.mass"), &[m.mass])?;
         }
         for (i, s) in self.springs.iter().enumerate() {
             self.set_ok(&format!("springs.{i}.set"), &s.set)?;
-            finite(&format!("springs.{i}.stiffness"), &s.stiffness)?;
-            finite(&format!("springs.{i}.damping"), &s.damping)?;
+            bounded(&format!("springs.{i}.stiffness"), &s.stiffness)?;
+            bounded(&format!("springs.{i}.damping"), &s.damping)?;
             if s.stiffness.iter().chain(s.damping.iter()).any(|v| *v < 0.0) {
                 return Err(SceneError::new(&format!("springs.{i}"), "stiffness and damping must be >= 0"));
             }
             if let Some(a) = &s.anchor {
-                finite(&format!("springs.{i}.anchor"), a)?;
+                bounded(&format!("springs.{i}.anchor"), a)?;
             }
         }
         Ok(())
@@ -430,6 +482,123 @@ impl Scene {
                 positive("analysis.static.tolerance", s.tolerance)?;
                 positive("analysis.static.min_increment", s.min_increment)?;
             }
+        }
+        Ok(())
+    }
+}
+
+/// The lengths of the element's products (m): `small`, the shortest element edge or the
+/// laminate's thickness; `large`, the mesh's extent or the thickness; `thickness`.
+struct Lengths {
+    small: f64,
+    large: f64,
+    thickness: f64,
+}
+
+/// The shortest non-zero element edge and the largest bounding-box extent of an explicit mesh
+/// (zero edges are left to the model's det J0 check).
+fn explicit_lengths(m: &ExplicitMeshSpec) -> (f64, f64) {
+    let ids = m.node_ids().unwrap_or_default();
+    let pos = |id: &usize| ids.get(id).map(|&i| m.nodes[i].position);
+    let mut edge = f64::INFINITY;
+    for e in &m.elements {
+        for k in 0..4 {
+            if let (Some(a), Some(b)) = (pos(&e[k]), pos(&e[(k + 1) % 4])) {
+                let d = crate::math::norm(&crate::math::sub(&a, &b));
+                if d > 0.0 {
+                    edge = edge.min(d);
+                }
+            }
+        }
+    }
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for n in &m.nodes {
+        for d in 0..3 {
+            lo[d] = lo[d].min(n.position[d]);
+            hi[d] = hi[d].max(n.position[d]);
+        }
+    }
+    (edge, (0..3).map(|d| hi[d] - lo[d]).fold(0.0, f64::max))
+}
+
+/// The moduli of material `name` with the field each comes from (an isotropic shear modulus
+/// E / (2 (1 + nu)) is named by its E), and its density's field and value.
+fn moduli(name: &str, m: &MaterialSpec) -> (Vec<(String, f64)>, (String, f64)) {
+    let base = format!("materials.{name}");
+    match m {
+        MaterialSpec::Isotropic { e, nu, rho } => {
+            let p = format!("{base}.isotropic.E");
+            (vec![(p.clone(), *e), (p, e / (2.0 * (1.0 + nu)))], (format!("{base}.isotropic.rho"), *rho))
+        }
+        MaterialSpec::Orthotropic { e, g, rho, .. } => {
+            let mut v: Vec<(String, f64)> =
+                e.iter().enumerate().map(|(i, x)| (format!("{base}.orthotropic.E.{i}"), *x)).collect();
+            v.extend(g.iter().enumerate().map(|(i, x)| (format!("{base}.orthotropic.G.{i}"), *x)));
+            (v, (format!("{base}.orthotropic.rho"), *rho))
+        }
+    }
+}
+
+/// One derived product `what` of the value at `path`, given by its log10 `lg`: refused above
+/// 1e250 when `upper`, below 1e-250 otherwise.
+fn product(path: &str, value: f64, lg: f64, upper: bool, what: &str, lengths: &str) -> Result<(), SceneError> {
+    let (bad, verb, bound) =
+        if upper { (lg > PRODUCT_LG, "overflows", "1e250") } else { (lg < -PRODUCT_LG, "underflows", "1e-250") };
+    if !bad {
+        return Ok(());
+    }
+    Err(SceneError::new(
+        path,
+        format!("value {value:e} is not allowed: {what} = 1e{lg:.0} {verb} the bound {bound} of the element's products {lengths}"),
+    ))
+}
+
+impl Scene {
+    /// The lengths of the element's products, from the mesh generator's parameters or the
+    /// explicit nodes, and the layers.
+    fn lengths(&self) -> Lengths {
+        let h: f64 = self.layers.iter().map(|l| l.thickness).sum();
+        let (edge, extent) = match &self.mesh {
+            MeshSpec::Plate(p) => {
+                ((p.length_x / p.nx as f64).min(p.length_y / p.ny as f64), p.length_x.max(p.length_y))
+            }
+            MeshSpec::CylinderPanel(c) => {
+                let arc = c.radius * c.angle_deg.to_radians();
+                ((arc / c.nx as f64).min(c.length / c.ny as f64), arc.max(c.length).max(c.radius))
+            }
+            MeshSpec::Explicit(m) => explicit_lengths(m),
+        };
+        Lengths { small: edge.min(h), large: extent.max(h), thickness: h }
+    }
+
+    /// The products of each material that a layer uses with the mesh's lengths s (shortest),
+    /// L (largest) and the thickness h stay within [1e-250, 1e250]: E / s^4 and E / L^4 (the
+    /// constitutive matrix in element coordinates), E L^2 h (the strain energy at unit strain),
+    /// E s^3 (the bending stiffness), rho L^2 h and rho s^3 (the mass), for every modulus E.
+    fn validate_products(&self) -> Result<(), SceneError> {
+        let l = self.lengths();
+        let (s, big, h) = (l.small.log10(), l.large.log10(), l.thickness.log10());
+        let lengths = format!(
+            "(s = {:.3e} m the shortest element edge or the thickness, L = {:.3e} m the mesh's extent or the \
+             thickness, h = {:.3e} m the thickness)",
+            l.small, l.large, l.thickness
+        );
+        for (name, m) in &self.materials {
+            if !self.layers.iter().any(|layer| &layer.material == name) {
+                continue;
+            }
+            let (mods, (rho_path, rho)) = moduli(name, m);
+            for (path, e) in mods {
+                let lg = e.log10();
+                product(&path, e, lg - 4.0 * s, true, "E / s^4 (Pa/m^4)", &lengths)?;
+                product(&path, e, lg - 4.0 * big, false, "E / L^4 (Pa/m^4)", &lengths)?;
+                product(&path, e, lg + 2.0 * big + h, true, "E L^2 h (J)", &lengths)?;
+                product(&path, e, lg + 3.0 * s, false, "E s^3 (N m)", &lengths)?;
+            }
+            let lg = rho.log10();
+            product(&rho_path, rho, lg + 2.0 * big + h, true, "rho L^2 h (kg)", &lengths)?;
+            product(&rho_path, rho, lg + 3.0 * s, false, "rho s^3 (kg)", &lengths)?;
         }
         Ok(())
     }

@@ -142,6 +142,58 @@ fn cases() -> Vec<(&'static str, String, Vec<&'static str>)> {
             t(set(iso(), "/loads/0/nodal_force/set", json!("nowhere"))),
             vec!["loads.0.nodal_force.set", "nowhere"],
         ),
+        (
+            "Young's modulus that overflows",
+            t(set(iso(), "/materials/steel_like/isotropic/E", json!(1e300))),
+            vec!["materials.steel_like.isotropic.E", "1e300", "overflows", "1e100"],
+        ),
+        (
+            "thickness that underflows",
+            t(set(iso(), "/layers/0/thickness", json!(1e-120))),
+            vec!["layers.0.thickness", "1e-120", "underflows", "1e-100"],
+        ),
+        (
+            "orthotropic shear modulus that overflows",
+            t(set(ortho([0.3, 0.3, 0.3]), "/materials/steel_like/orthotropic/G/2", json!(2e150))),
+            vec!["materials.steel_like.orthotropic.G.2", "2e150", "overflows"],
+        ),
+        (
+            "load that overflows",
+            t(set(iso(), "/loads/0/nodal_force/force", json!([0.0, 0.0, -1e120]))),
+            vec!["loads.0.nodal_force.force", "-1e120", "overflows"],
+        ),
+        (
+            "coordinate that overflows",
+            t(set(explicit(), "/mesh/explicit/nodes/2/position", json!([1e150, 0.0, 0.0]))),
+            vec!["mesh.explicit.nodes.2.position", "1e150", "overflows"],
+        ),
+        (
+            "stiff material on tiny elements: E / s^4 overflows",
+            t(set(
+                set(set(iso(), "/materials/steel_like/isotropic/E", json!(1e90)), "/mesh/plate/length_x", json!(1e-40)),
+                "/mesh/plate/length_y",
+                json!(1e-40),
+            )),
+            vec!["materials.steel_like.isotropic.E", "1e90", "E / s^4", "overflows the bound 1e250"],
+        ),
+        (
+            "soft material on a huge plate: E / L^4 underflows",
+            t(set(
+                set(set(iso(), "/materials/steel_like/isotropic/E", json!(1e-90)), "/mesh/plate/length_x", json!(1e50)),
+                "/mesh/plate/length_y",
+                json!(1e50),
+            )),
+            vec!["materials.steel_like.isotropic.E", "1e-90", "E / L^4", "underflows the bound 1e-250"],
+        ),
+        (
+            "light material on a thin plate: the mass underflows",
+            t(set(
+                set(iso(), "/materials/steel_like/isotropic/rho", json!(1e-95)),
+                "/layers/0/thickness",
+                json!(1e-60),
+            )),
+            vec!["materials.steel_like.isotropic.rho", "rho s^3", "underflows"],
+        ),
     ]
 }
 
