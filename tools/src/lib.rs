@@ -11,3 +11,4 @@ pub mod extremes;
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod package;
+pub mod summary;

@@ -136,7 +136,7 @@ fn cmd_run(args: &[String]) -> ExitCode {
     );
     println!("cpu time     {:.3} s (thread)", res.cpu_seconds);
     if let Some((t, v)) = res.rows.last() {
-        println!("final        t = {t}");
+        println!("final        t = {}", ancf_shell_tools::summary::time_text(*t));
         for (n, x) in res.names.iter().zip(v) {
             println!("  {n:<14} {x:.9}");
         }
