@@ -4,6 +4,7 @@
 
 use crate::element::{evaluate, ElementOutput, EvalRequest, KernelError, Workspace};
 use crate::math::*;
+use crate::memory::{try_vec, try_with_capacity, AllocError};
 use crate::model::{Dof, Load, Model, Quantity};
 
 /// Marks a matrix entry that belongs to a constrained coordinate.
@@ -147,6 +148,136 @@ fn global_dof(nodes: &[usize; 4], col: usize) -> usize {
     6 * nodes[j / 2] + 3 * (j % 2) + col % 3
 }
 
+/// The global coordinates of every element (24 each).
+fn element_dofs(model: &Model) -> Result<Vec<[usize; 24]>, AllocError> {
+    let mut elem_dofs = try_with_capacity(model.mesh.elements.len(), "element coordinates")?;
+    for nodes in &model.mesh.elements {
+        let mut g = [0usize; 24];
+        for (col, gc) in g.iter_mut().enumerate() {
+            *gc = global_dof(nodes, col);
+        }
+        elem_dofs.push(g);
+    }
+    Ok(elem_dofs)
+}
+
+/// Each node's neighbours: the nodes of the elements it belongs to, itself included, sorted
+/// (empty for a node of no element).
+fn node_neighbours(mesh: &crate::mesh::Mesh) -> Result<Vec<Vec<usize>>, AllocError> {
+    let mut adj: Vec<Vec<usize>> = try_with_capacity(mesh.num_nodes(), "node adjacency")?;
+    adj.resize_with(mesh.num_nodes(), Vec::new);
+    for el in &mesh.elements {
+        for &a in el {
+            adj[a].extend_from_slice(el);
+        }
+    }
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+    }
+    Ok(adj)
+}
+
+/// The rows of column `c` (free coordinate `g`): the free coordinates of the nodes that share
+/// an element with its node, ascending (the free numbering follows the global one); only the
+/// diagonal for a node of no element.
+fn column_rows<'a>(model: &'a Model, adj: &'a [Vec<usize>], c: usize) -> impl Iterator<Item = usize> + 'a {
+    let node = model.free[c] / 6;
+    let lone = adj[node].is_empty().then_some(c);
+    let shared = adj[node].iter().flat_map(move |&q| {
+        model.dofs[6 * q..6 * q + 6].iter().filter_map(|d| if let Dof::Free(i) = d { Some(*i) } else { None })
+    });
+    lone.into_iter().chain(shared)
+}
+
+/// The CSC pattern of the reduced matrix (both triangles, rows sorted), counted first and
+/// then filled into exactly sized buffers.
+fn pattern(model: &Model) -> Result<(Vec<usize>, Vec<usize>), AllocError> {
+    let n = model.free.len();
+    let adj = node_neighbours(&model.mesh)?;
+    let mut col_ptr = try_with_capacity(n + 1, "matrix pattern")?;
+    col_ptr.push(0);
+    for c in 0..n {
+        let len = column_rows(model, &adj, c).count();
+        col_ptr.push(col_ptr[c] + len);
+    }
+    let mut row_idx = try_with_capacity(col_ptr[n], "matrix pattern")?;
+    for c in 0..n {
+        row_idx.extend(column_rows(model, &adj, c));
+    }
+    Ok((col_ptr, row_idx))
+}
+
+/// Position of entry (r, c) in the CSC values.
+fn position(col_ptr: &[usize], row_idx: &[usize], r: usize, c: usize) -> usize {
+    let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+    col_ptr[c] + s.binary_search(&r).expect("entry in pattern")
+}
+
+/// The position of each entry's transpose, and of each diagonal entry.
+fn transpose_map(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result<(Vec<usize>, Vec<usize>), AllocError> {
+    let mut transpose = try_vec(row_idx.len(), 0, "matrix transpose map")?;
+    let mut diag = try_vec(n, 0, "matrix diagonal map")?;
+    for c in 0..n {
+        for k in col_ptr[c]..col_ptr[c + 1] {
+            let r = row_idx[k];
+            transpose[k] = position(col_ptr, row_idx, c, r);
+            if r == c {
+                diag[c] = k;
+            }
+        }
+    }
+    Ok((transpose, diag))
+}
+
+/// Element scatter map: for each element the value position of its 24 x 24 entries, SKIP
+/// where a coordinate is constrained.
+fn scatter_map(
+    model: &Model,
+    elem_dofs: &[[usize; 24]],
+    col_ptr: &[usize],
+    row_idx: &[usize],
+) -> Result<Vec<u32>, AllocError> {
+    let mut scatter = try_vec(elem_dofs.len() * 576, SKIP, "element scatter map")?;
+    for (e, g) in elem_dofs.iter().enumerate() {
+        for a in 0..24 {
+            let Dof::Free(ra) = model.dofs[g[a]] else { continue };
+            for b in 0..24 {
+                let Dof::Free(cb) = model.dofs[g[b]] else { continue };
+                scatter[e * 576 + a * 24 + b] = position(col_ptr, row_idx, ra, cb) as u32;
+            }
+        }
+    }
+    Ok(scatter)
+}
+
+/// The consistent mass matrix (elements and point masses) on the pattern (kg).
+fn mass_values(model: &Model, scatter: &[u32], diag: &[usize], nnz: usize) -> Result<Vec<f64>, AllocError> {
+    let mut mass_vals = try_vec(nnz, 0.0, "mass matrix values")?;
+    for (e, el) in model.elements.iter().enumerate() {
+        let m8 = &el.mass8;
+        for a in 0..24 {
+            for b in 0..24 {
+                if a % 3 != b % 3 {
+                    continue;
+                }
+                let k = scatter[e * 576 + a * 24 + b];
+                if k != SKIP {
+                    mass_vals[k as usize] += m8[a / 3][b / 3];
+                }
+            }
+        }
+    }
+    for (node, &m) in model.point_mass.iter().enumerate() {
+        for d in 0..3 {
+            if let Dof::Free(i) = model.dofs[6 * node + d] {
+                mass_vals[diag[i]] += m;
+            }
+        }
+    }
+    Ok(mass_vals)
+}
+
 /// Errors of an evaluation.
 #[derive(Clone, Debug, PartialEq)]
 pub enum AssemblyError {
@@ -174,91 +305,20 @@ impl std::fmt::Display for AssemblyError {
 }
 
 impl Assembly {
-    /// Builds the pattern, transpose map, scatter map and mass values for `model`.
-    pub fn new(model: &Model) -> Assembly {
+    /// Builds the pattern, transpose map, scatter map and mass values for `model`; the large
+    /// buffers are allocated fallibly (the model's memory estimate is checked before).
+    pub fn new(model: &Model) -> Result<Assembly, AllocError> {
         let n = model.free.len();
-        let nel = model.mesh.elements.len();
-        let mut elem_dofs = Vec::with_capacity(nel);
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for e in 0..nel {
-            let nodes = model.mesh.elements[e];
-            let mut g = [0usize; 24];
-            let mut fr = Vec::with_capacity(24);
-            for col in 0..24 {
-                g[col] = global_dof(&nodes, col);
-                if let Dof::Free(i) = model.dofs[g[col]] {
-                    fr.push(i);
-                }
-            }
-            for &c in &fr {
-                cols[c].extend_from_slice(&fr);
-            }
-            elem_dofs.push(g);
-        }
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for (c, col) in cols.iter_mut().enumerate() {
-            col.push(c);
-            col.sort_unstable();
-            col.dedup();
-            row_idx.extend_from_slice(col);
-            col_ptr.push(row_idx.len());
-        }
-        drop(cols);
-        let find = |r: usize, c: usize| -> usize {
-            let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
-            col_ptr[c] + s.binary_search(&r).expect("entry in pattern")
-        };
-        let mut transpose = vec![0; row_idx.len()];
-        let mut diag = vec![0; n];
-        for c in 0..n {
-            for k in col_ptr[c]..col_ptr[c + 1] {
-                let r = row_idx[k];
-                transpose[k] = find(c, r);
-                if r == c {
-                    diag[c] = k;
-                }
-            }
-        }
-        let mut scatter = vec![SKIP; nel * 576];
-        for e in 0..nel {
-            let g = &elem_dofs[e];
-            for a in 0..24 {
-                let Dof::Free(ra) = model.dofs[g[a]] else { continue };
-                for b in 0..24 {
-                    let Dof::Free(cb) = model.dofs[g[b]] else { continue };
-                    scatter[e * 576 + a * 24 + b] = find(ra, cb) as u32;
-                }
-            }
-        }
-        let mut mass_vals = vec![0.0; row_idx.len()];
-        for e in 0..nel {
-            let m8 = &model.elements[e].mass8;
-            for a in 0..24 {
-                for b in 0..24 {
-                    if a % 3 != b % 3 {
-                        continue;
-                    }
-                    let k = scatter[e * 576 + a * 24 + b];
-                    if k != SKIP {
-                        mass_vals[k as usize] += m8[a / 3][b / 3];
-                    }
-                }
-            }
-        }
-        for (node, &m) in model.point_mass.iter().enumerate() {
-            for d in 0..3 {
-                if let Dof::Free(i) = model.dofs[6 * node + d] {
-                    mass_vals[diag[i]] += m;
-                }
-            }
-        }
+        let elem_dofs = element_dofs(model)?;
+        let (col_ptr, row_idx) = pattern(model)?;
+        let (transpose, diag) = transpose_map(n, &col_ptr, &row_idx)?;
+        let scatter = scatter_map(model, &elem_dofs, &col_ptr, &row_idx)?;
+        let mass_vals = mass_values(model, &scatter, &diag, row_idx.len())?;
         let max_pts = model.elements.iter().map(|e| e.points.len()).max().unwrap_or(0);
         let mut ws = Workspace::new(max_pts);
         ws.want_energy = model.outputs.iter().any(|o| o.quantity == Quantity::StrainEnergy);
-        let nnz = row_idx.len();
-        Assembly {
+        let vals = try_vec(row_idx.len(), 0.0, "matrix values")?;
+        Ok(Assembly {
             n,
             col_ptr,
             row_idx,
@@ -266,7 +326,7 @@ impl Assembly {
             diag,
             scatter,
             mass_vals,
-            vals: vec![0.0; nnz],
+            vals,
             ws,
             out: Box::default(),
             elem_dofs,
@@ -274,7 +334,7 @@ impl Assembly {
             threads: model.threads,
             ws_points: max_pts,
             pool: Vec::new(),
-        }
+        })
     }
 
     /// Internal forces of elements and springs at (x, v) into `f` (all coordinates, zeroed
@@ -465,8 +525,7 @@ impl Assembly {
     }
 
     fn find(&self, r: usize, c: usize) -> usize {
-        let s = &self.row_idx[self.col_ptr[c]..self.col_ptr[c + 1]];
-        self.col_ptr[c] + s.binary_search(&r).expect("entry in pattern")
+        position(&self.col_ptr, &self.row_idx, r, c)
     }
 
     /// Follower pressure on the mid-surface of element `e`: f_k = p int S_k (r_xi x r_eta).

@@ -32,12 +32,15 @@ macro_rules! internal_modules {
     )*};
 }
 
-internal_modules!(analysis, assembly, element, fmi, linsolve, material, math, mesh, model, output, problem, section);
+internal_modules!(
+    analysis, assembly, element, fmi, linsolve, material, math, memory, mesh, model, output, problem, section
+);
 
 pub mod run;
 pub mod scene;
 mod simulation;
 
+pub use memory::{AllocError, Estimate, Limit, LimitSource, MemoryError};
 pub use model::ModelError;
 pub use output::csv;
 pub use run::{run, RunResult};

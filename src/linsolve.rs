@@ -18,6 +18,8 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
+use crate::memory::{bytes_text, try_copy, try_vec, AllocError, FactorSizes, LU_PER_CHOLESKY};
+
 /// A failed factorization or solve.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LinearError {
@@ -30,6 +32,15 @@ pub enum LinearError {
     NonFiniteSolution,
     /// `solve` was called without a successful factorization.
     NotFactorized,
+    /// A factorization's buffers do not fit: beyond what is `left` of the memory limit (the
+    /// estimate, bytes), or their allocation failed (`left` None).
+    Memory { what: &'static str, bytes: u64, left: Option<u64> },
+}
+
+impl From<AllocError> for LinearError {
+    fn from(e: AllocError) -> Self {
+        LinearError::Memory { what: e.what, bytes: e.bytes, left: None }
+    }
 }
 
 impl std::fmt::Display for LinearError {
@@ -39,6 +50,15 @@ impl std::fmt::Display for LinearError {
             LinearError::Symbolic(s) => write!(f, "symbolic factorization failed: {s}"),
             LinearError::NonFiniteSolution => write!(f, "the linear solve gave non-finite values"),
             LinearError::NotFactorized => write!(f, "no factorization to solve with"),
+            LinearError::Memory { what, bytes, left: Some(left) } => write!(
+                f,
+                "the {what} would need about {} of memory, more than the {} left of the memory limit",
+                bytes_text(*bytes),
+                bytes_text(*left)
+            ),
+            LinearError::Memory { what, bytes, left: None } => {
+                write!(f, "cannot allocate {} for the {what}: out of memory", bytes_text(*bytes))
+            }
         }
     }
 }
@@ -121,17 +141,19 @@ pub struct LinearSolver {
     method: Method,
     dense: Option<Dense>,
     pub stats: LinearStats,
+    /// The bytes an LU factorization may take (what the memory limit leaves); None: no check.
+    pub lu_allowance: Option<u64>,
 }
 
 impl LinearSolver {
     /// A solver for `n` x `n` matrices on the CSC pattern (`col_ptr`, `row_idx`; both
-    /// triangles) by `method`.
-    pub fn with_method(n: usize, col_ptr: &[usize], row_idx: &[usize], method: Method) -> Self {
+    /// triangles) by `method`; it keeps a copy of the pattern.
+    pub fn with_method(n: usize, col_ptr: &[usize], row_idx: &[usize], method: Method) -> Result<Self, AllocError> {
         let method = method.resolve(n);
-        LinearSolver {
+        Ok(LinearSolver {
             n,
-            col_ptr: col_ptr.to_vec(),
-            row_idx: row_idx.to_vec(),
+            col_ptr: try_copy(col_ptr, "linear solver's pattern")?,
+            row_idx: try_copy(row_idx, "linear solver's pattern")?,
             chol: None,
             l_vals: Vec::new(),
             lu: None,
@@ -141,7 +163,75 @@ impl LinearSolver {
             method,
             dense: None,
             stats: LinearStats::default(),
+            lu_allowance: None,
+        })
+    }
+
+    /// Computes the symbolic Cholesky factorization (sparse methods; once) and returns the
+    /// sizes of the numeric factorizations to come: Cholesky values and workspace, the
+    /// symbolic structure, and an estimate of an LU factorization of the same matrix.
+    pub fn analyze(&mut self) -> Result<FactorSizes, LinearError> {
+        let n = self.n as u64;
+        if self.method == Method::Dense || n == 0 {
+            let dense = n * n;
+            return Ok(FactorSizes { values: dense, scratch: 64 * n * 8, symbolic: 2 * n * 8, lu: 0 });
         }
+        let dim = self.n;
+        let sym = self.cholesky_symbolic()?;
+        let values = sym.len_val() as u64;
+        let scratch = Self::llt_scratch(sym).unaligned_bytes_required() as u64;
+        let structure = match sym.raw() {
+            faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Supernodal(s) => {
+                2 * s.row_idx().len() + 4 * s.n_supernodes() + 2 * dim
+            }
+            faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Simplicial(s) => s.row_idx().len() + 4 * dim,
+        } as u64;
+        let lu = LU_PER_CHOLESKY.saturating_mul(values.saturating_mul(8).saturating_add(scratch));
+        Ok(FactorSizes { values, scratch, symbolic: 8 * structure, lu })
+    }
+
+    /// The workspace of the numeric Cholesky factorization and of a solve.
+    fn llt_scratch(sym: &SymbolicCholesky<usize>) -> StackReq {
+        let par = Par::Seq;
+        StackReq::any_of(&[
+            sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+            sym.solve_in_place_scratch::<f64>(1, par),
+        ])
+    }
+
+    /// The symbolic Cholesky factorization (AMD ordering), computed on first use.
+    fn cholesky_symbolic(&mut self) -> Result<&SymbolicCholesky<usize>, LinearError> {
+        if self.chol.is_none() {
+            let params =
+                CholeskySymbolicParams { supernodal_flop_ratio_threshold: self.supernodal_threshold(), ..Default::default() };
+            let sym = factorize_symbolic_cholesky(self.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
+                .map_err(|e| symbolic_error(e, "symbolic Cholesky factorization", self.row_idx.len()))?;
+            self.chol = Some(sym);
+        }
+        Ok(self.chol.as_ref().expect("computed above"))
+    }
+
+    /// The Cholesky factor's values and the workspace, allocated on first use.
+    fn cholesky_buffers(&mut self) -> Result<(), LinearError> {
+        let (len, req) = {
+            let sym = self.cholesky_symbolic()?;
+            (sym.len_val(), Self::llt_scratch(sym))
+        };
+        if self.l_vals.len() != len {
+            self.l_vals = try_vec(len, 0.0, "Cholesky factor")?;
+            self.ensure_mem(req)?;
+        }
+        Ok(())
+    }
+
+    /// Refuses an LU factorization whose estimate exceeds [`LinearSolver::lu_allowance`].
+    fn check_lu_allowance(&mut self) -> Result<(), LinearError> {
+        let Some(left) = self.lu_allowance else { return Ok(()) };
+        let need = self.analyze()?.lu;
+        if need > left {
+            return Err(LinearError::Memory { what: "LU factorization", bytes: need, left: Some(left) });
+        }
+        Ok(())
     }
 
     /// Supernodal unless the simplicial variant is asked for (faer's own heuristic picks
@@ -192,7 +282,7 @@ impl LinearSolver {
             lu::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default()),
             faer::linalg::lu::partial_pivoting::solve::solve_in_place_scratch::<usize, f64>(n, 1, par),
         ]);
-        self.ensure_mem(req);
+        self.ensure_mem(req)?;
         self.scatter(vals);
         if symmetric {
             let d = self.dense.as_mut().unwrap();
@@ -233,10 +323,13 @@ impl LinearSolver {
         SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
     }
 
-    fn ensure_mem(&mut self, req: StackReq) {
+    fn ensure_mem(&mut self, req: StackReq) -> Result<(), LinearError> {
         if self.mem.len() < req.unaligned_bytes_required() + 4096 {
-            self.mem = MemBuffer::new(req);
+            let bytes = req.unaligned_bytes_required() as u64;
+            self.mem = MemBuffer::try_new(req)
+                .map_err(|_| LinearError::Memory { what: "factorization workspace", bytes, left: None })?;
         }
+        Ok(())
     }
 
     /// Factorizes the matrix with values `vals` on the solver's pattern.
@@ -253,21 +346,7 @@ impl LinearSolver {
         }
         let par = Par::Seq;
         if symmetric {
-            if self.chol.is_none() {
-                let params = CholeskySymbolicParams {
-                    supernodal_flop_ratio_threshold: self.supernodal_threshold(),
-                    ..Default::default()
-                };
-                let sym = factorize_symbolic_cholesky(self.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
-                    .map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
-                self.l_vals = vec![0.0; sym.len_val()];
-                let req = StackReq::any_of(&[
-                    sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
-                    sym.solve_in_place_scratch::<f64>(1, par),
-                ]);
-                self.chol = Some(sym);
-                self.ensure_mem(req);
-            }
+            self.cholesky_buffers()?;
             let a = SparseColMatRef::new(
                 SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
                 vals,
@@ -288,28 +367,54 @@ impl LinearSolver {
                 return Ok(());
             }
         }
-        if self.lu.is_none() {
-            let params =
-                LuSymbolicParams { supernodal_flop_ratio_threshold: self.supernodal_threshold(), ..Default::default() };
-            let slu =
-                factorize_symbolic_lu(self.symbolic(), params).map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
-            let req = StackReq::any_of(&[
-                slu.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
-                slu.solve_in_place_scratch::<f64>(1, par),
-            ]);
-            self.lu = Some(slu);
-            self.ensure_mem(req);
-        }
+        self.lu_buffers()?;
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
             vals,
         );
         let slu = self.lu.as_ref().unwrap();
-        slu.factorize_numeric_lu::<f64>(&mut self.lu_num, a, par, MemStack::new(&mut self.mem), Default::default())
-            .map_err(|_| LinearError::Singular)?;
+        let numeric =
+            slu.factorize_numeric_lu::<f64>(&mut self.lu_num, a, par, MemStack::new(&mut self.mem), Default::default());
+        if let Err(e) = numeric {
+            return Err(self.lu_failure(e));
+        }
         self.state = Factored::Lu;
         self.stats.lu += 1;
         Ok(())
+    }
+
+    /// The symbolic LU factorization (COLAMD) and its workspace, once, within the LU allowance.
+    fn lu_buffers(&mut self) -> Result<(), LinearError> {
+        if self.lu.is_some() {
+            return Ok(());
+        }
+        self.check_lu_allowance()?;
+        let params =
+            LuSymbolicParams { supernodal_flop_ratio_threshold: self.supernodal_threshold(), ..Default::default() };
+        let slu = factorize_symbolic_lu(self.symbolic(), params)
+            .map_err(|e| symbolic_error(e, "symbolic LU factorization", self.row_idx.len()))?;
+        let par = Par::Seq;
+        let req = StackReq::any_of(&[
+            slu.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
+            slu.solve_in_place_scratch::<f64>(1, par),
+        ]);
+        self.lu = Some(slu);
+        self.ensure_mem(req)
+    }
+
+    /// The error of a failed numeric LU factorization: out of memory (its buffers are freed),
+    /// or a singular matrix.
+    fn lu_failure(&mut self, e: faer::sparse::linalg::LuError) -> LinearError {
+        match e {
+            faer::sparse::linalg::LuError::Generic(faer::sparse::FaerError::OutOfMemory) => {
+                self.lu_num = NumericLu::new();
+                // the estimate when the symbolic Cholesky factorization is at hand
+                let values = self.chol.as_ref().map_or(0, |c| c.len_val() as u64);
+                let bytes = LU_PER_CHOLESKY.saturating_mul(8 * values);
+                LinearError::Memory { what: "LU factorization", bytes, left: None }
+            }
+            _ => LinearError::Singular,
+        }
     }
 
     /// Solves `A x = rhs` in place with the last factorization; refuses a solution that is
@@ -362,6 +467,14 @@ impl LinearSolver {
     }
 }
 
+/// The error of a failed symbolic factorization (`nnz` entries in the pattern).
+fn symbolic_error(e: faer::sparse::FaerError, what: &'static str, nnz: usize) -> LinearError {
+    match e {
+        faer::sparse::FaerError::OutOfMemory => LinearError::Memory { what, bytes: 8 * nnz as u64, left: None },
+        e => LinearError::Symbolic(format!("{e:?}")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -403,7 +516,7 @@ mod tests {
                 let (cp, ri, v) = matrix(n, shift, skew);
                 let b: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();
                 for m in [Method::Auto, Method::Dense, Method::Supernodal, Method::Simplicial] {
-                    let mut s = LinearSolver::with_method(n, &cp, &ri, m);
+                    let mut s = LinearSolver::with_method(n, &cp, &ri, m).unwrap();
                     s.factorize(&v, symmetric).unwrap_or_else(|e| panic!("{m:?} n {n} shift {shift} skew {skew}: {e}"));
                     let mut x = b.clone();
                     s.solve(&mut x).unwrap();
@@ -417,9 +530,28 @@ mod tests {
         v.iter_mut().for_each(|e| *e = 0.0);
         for m in [Method::Dense, Method::Supernodal, Method::Simplicial] {
             // refused by the factorization (dense) or by the solve (sparse LU gives non-finite values)
-            let mut s = LinearSolver::with_method(20, &cp, &ri, m);
+            let mut s = LinearSolver::with_method(20, &cp, &ri, m).unwrap();
             let mut x = vec![1.0; 20];
             assert!(s.factorize(&v, true).is_err() || s.solve(&mut x).is_err(), "{m:?}");
         }
+    }
+
+    /// An LU factorization whose estimate exceeds the allowance is refused before anything is
+    /// allocated; the Cholesky factorization needs none.
+    #[test]
+    fn lu_beyond_its_allowance_is_refused() {
+        let (cp, ri, v) = matrix(150, 0.0, 0.3);
+        let mut s = LinearSolver::with_method(150, &cp, &ri, Method::Supernodal).unwrap();
+        let sizes = s.analyze().unwrap();
+        assert!(sizes.values > 0 && sizes.lu > 8 * sizes.values, "{sizes:?}");
+        s.lu_allowance = Some(1000);
+        let e = s.factorize(&v, false).unwrap_err();
+        assert!(matches!(e, LinearError::Memory { left: Some(1000), .. }), "{e}");
+        assert!(e.to_string().contains("LU factorization would need about"), "{e}");
+        let (cp2, ri2, spd) = matrix(150, 0.0, 0.0);
+        assert_eq!((&cp, &ri), (&cp2, &ri2));
+        s.factorize(&spd, true).unwrap();
+        s.lu_allowance = None;
+        s.factorize(&v, false).unwrap();
     }
 }

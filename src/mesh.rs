@@ -2,6 +2,7 @@
 //! generators `plate` and `cylinder_panel`.
 
 use crate::math::*;
+use crate::memory::{try_with_capacity, AllocError};
 
 /// A shell mesh in its reference configuration.
 #[derive(Clone, Debug, Default)]
@@ -17,13 +18,13 @@ pub struct Mesh {
 impl Mesh {
     /// A flat rectangular plate of `nx` x `ny` elements spanning `lx` along `ex` and `ly` along
     /// `ey` from `origin`. Node (i, j) has index `j (nx + 1) + i`; D = ex x ey (normalised).
-    pub fn plate(origin: V3, ex: V3, ey: V3, lx: f64, ly: f64, nx: usize, ny: usize) -> Mesh {
+    pub fn plate(origin: V3, ex: V3, ey: V3, lx: f64, ly: f64, nx: usize, ny: usize) -> Result<Mesh, AllocError> {
         let ux = normalize(&ex);
         // make the second axis orthogonal to the first
         let ey_o = sub(&ey, &scale(&ux, dot(&ey, &ux)));
         let uy = normalize(&ey_o);
         let n = normalize(&cross(&ux, &uy));
-        let mut m = Mesh::default();
+        let mut m = Mesh::grid(nx, ny)?;
         for j in 0..=ny {
             for i in 0..=nx {
                 let x = lx * i as f64 / nx as f64;
@@ -32,15 +33,14 @@ impl Mesh {
                 m.gradients.push(n);
             }
         }
-        m.elements = grid_quads(nx, ny);
-        m
+        Ok(m)
     }
 
     /// A cylindrical panel: radius `r`, opening angle `phi` (rad), length `l` along +y; node
     /// (k, j) at (r sin phi_k, l j/ny, r (1 - cos phi_k)) with phi_k = k phi / nx and
     /// D = (-sin phi_k, 0, cos phi_k). Node (k, j) has index `j (nx + 1) + k`.
-    pub fn cylinder_panel(r: f64, phi: f64, l: f64, nx: usize, ny: usize) -> Mesh {
-        let mut m = Mesh::default();
+    pub fn cylinder_panel(r: f64, phi: f64, l: f64, nx: usize, ny: usize) -> Result<Mesh, AllocError> {
+        let mut m = Mesh::grid(nx, ny)?;
         for j in 0..=ny {
             for k in 0..=nx {
                 let p = phi * k as f64 / nx as f64;
@@ -49,8 +49,17 @@ impl Mesh {
                 m.gradients.push([-p.sin(), 0.0, p.cos()]);
             }
         }
-        m.elements = grid_quads(nx, ny);
-        m
+        Ok(m)
+    }
+
+    /// The elements of an `nx` x `ny` grid, with room for its nodes.
+    fn grid(nx: usize, ny: usize) -> Result<Mesh, AllocError> {
+        let nodes = (nx + 1) * (ny + 1);
+        Ok(Mesh {
+            positions: try_with_capacity(nodes, "node positions")?,
+            gradients: try_with_capacity(nodes, "node gradients")?,
+            elements: grid_quads(nx, ny)?,
+        })
     }
 
     pub fn num_nodes(&self) -> usize {
@@ -81,13 +90,13 @@ impl Mesh {
     }
 }
 
-fn grid_quads(nx: usize, ny: usize) -> Vec<[usize; 4]> {
-    let mut el = Vec::with_capacity(nx * ny);
+fn grid_quads(nx: usize, ny: usize) -> Result<Vec<[usize; 4]>, AllocError> {
+    let mut el = try_with_capacity(nx * ny, "element nodes")?;
     for j in 0..ny {
         for i in 0..nx {
             let a = j * (nx + 1) + i;
             el.push([a, a + 1, a + nx + 2, a + nx + 1]);
         }
     }
-    el
+    Ok(el)
 }

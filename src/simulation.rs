@@ -9,8 +9,10 @@ use crate::analysis::statics::Statics;
 use crate::analysis::Context;
 pub use crate::analysis::{statics::StaticStep, SolveError, State, Stats};
 use crate::assembly::Assembly;
-use crate::linsolve::{LinearSolver, Method};
-use crate::model::{Analysis, DynamicSettings, Model, ModelError};
+use crate::linsolve::{LinearError, LinearSolver, Method};
+use crate::memory::{AllocError, Estimate, Sizes, LU_PART};
+use crate::model::settings::TangentKind;
+use crate::model::{Analysis, DynamicSettings, Load, Model, ModelError};
 use crate::problem::Problem;
 use crate::scene::Scene;
 
@@ -33,38 +35,71 @@ pub struct Simulation {
     pub state: State,
     /// Counters of the work done.
     pub stats: Stats,
+    /// The memory estimate with the fill of the factorization (bytes by part).
+    memory: Estimate,
 }
 
 impl Simulation {
     /// Builds a simulation from a scene (validated first): the model, the sparsity pattern, and
-    /// the initial state.
+    /// the initial state. A model whose memory estimate exceeds the limit (the scene's
+    /// `memory_limit`, or what the process may allocate) is refused: from the mesh size before
+    /// the model is built, and with the fill once the symbolic factorization is known.
     pub fn new(scene: &Scene) -> Result<Simulation, ModelError> {
         let model = Model::new(scene)?;
-        Ok(Simulation::build(model, Method::Auto))
+        Simulation::build(model, Method::Auto)
     }
 
     /// A simulation whose linear systems are factorized by `method` (the project's benchmark
     /// tools compare them; the library itself always uses [`Method::Auto`]).
     #[cfg(feature = "internals")]
     #[doc(hidden)]
-    pub fn with_linear_method(model: Model, method: Method) -> Simulation {
+    pub fn with_linear_method(model: Model, method: Method) -> Result<Simulation, ModelError> {
         Simulation::build(model, method)
     }
 
-    fn build(model: Model, method: Method) -> Simulation {
-        let asm = Assembly::new(&model);
-        let lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, method);
+    fn build(model: Model, method: Method) -> Result<Simulation, ModelError> {
+        let asm = Assembly::new(&model)?;
+        let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, method)?;
+        let memory = Simulation::check_memory(&model, &asm, &mut lin)?;
         let newton = Newton::new(lin, asm.n);
-        let mut state = State::initial(&model);
+        let mut state = State::initial(&model)?;
         // the initial motion of prescribed sets
         for k in 0..model.constraints.len() {
             model.apply_motion(k, 0.0, &state.inputs, &mut state.x);
         }
         let analysis = match &model.analysis {
-            Analysis::Dynamic(d) => Analyses::Dynamic(Box::new(Hht::new(d.clone(), &model, &state))),
-            Analysis::Static(s) => Analyses::Static(Box::new(Statics::new(s.clone(), &model, &state))),
+            Analysis::Dynamic(d) => Analyses::Dynamic(Box::new(Hht::new(d.clone(), &model, &state)?)),
+            Analysis::Static(s) => Analyses::Static(Box::new(Statics::new(s.clone(), &model, &state)?)),
         };
-        Simulation { model, asm, newton, analysis, state, stats: Stats::default() }
+        Ok(Simulation { model, asm, newton, analysis, state, stats: Stats::default(), memory })
+    }
+
+    /// The estimate with the fill of the symbolic factorization, checked against the model's
+    /// limit; what the limit leaves besides the estimate's other parts is the allowance of an
+    /// LU factorization (the one counted, or the fallback for indefinite tangents). A symbolic factorization that fails for another reason than
+    /// memory is reported by the first numeric one, as without the check.
+    fn check_memory(model: &Model, asm: &Assembly, lin: &mut LinearSolver) -> Result<Estimate, ModelError> {
+        let factor = match lin.analyze() {
+            Ok(f) => f,
+            Err(LinearError::Memory { what, bytes, .. }) => return Err(AllocError { what, bytes }.into()),
+            Err(_) => return Ok(model.memory_estimate()),
+        };
+        let sizes = Sizes {
+            unknowns: asm.n as u64,
+            nonzeros: asm.row_idx.len() as u64,
+            factor,
+            lu: tangent_unsymmetric(model),
+        };
+        let estimate = Estimate::after_analysis(&model.counts, &sizes).check(&model.memory_limit)?;
+        let without_lu = estimate.total() - estimate.part(LU_PART);
+        lin.lu_allowance = Some(model.memory_limit.bytes.saturating_sub(without_lu));
+        Ok(estimate)
+    }
+
+    /// The memory estimate of this simulation (bytes by part), with the fill of its
+    /// factorization.
+    pub fn memory_estimate(&self) -> &Estimate {
+        &self.memory
     }
 
     /// The analysis and what it works on.
@@ -172,5 +207,17 @@ impl Simulation {
     /// The model's input names (FMU inputs), in the order of [`Simulation::set_input`].
     pub fn input_names(&self) -> &[String] {
         &self.model.inputs
+    }
+}
+
+/// Whether the Newton matrix is unsymmetric by construction, so that the LU factorization
+/// will be used: Kelvin-Voigt damping or follower loads (moments, pressure), unless a dynamic
+/// analysis asks for the symmetric part.
+fn tangent_unsymmetric(model: &Model) -> bool {
+    let follower = model.loads.iter().any(|l| matches!(l, Load::NodalMoment { .. } | Load::Pressure { .. }));
+    let unsymmetric = model.section.damping != 0.0 || follower;
+    match &model.analysis {
+        Analysis::Dynamic(d) => unsymmetric && d.integrator.tangent == TangentKind::Exact,
+        Analysis::Static(_) => unsymmetric,
     }
 }

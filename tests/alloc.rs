@@ -73,8 +73,9 @@ fn factorization_and_solve_allocate_nothing() {
     use ancf_shell::model::Model;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes/iso_plate.json");
     let model = Model::new(&Scene::load(&path, &[]).unwrap()).unwrap();
-    let mut asm = Assembly::new(&model);
-    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, ancf_shell::linsolve::Method::Auto);
+    let mut asm = Assembly::new(&model).expect("assembly");
+    let mut lin =
+        LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, ancf_shell::linsolve::Method::Auto).unwrap();
     let x = model.reference_state();
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];

@@ -158,7 +158,8 @@ fn no_two_modules_import_each_other() {
 #[test]
 fn the_core_knows_nothing_of_scene_fmi_or_the_api() {
     let g = graph();
-    let core = ["element", "assembly", "problem", "analysis", "linsolve", "material", "section", "math", "mesh"];
+    let core =
+        ["element", "assembly", "problem", "analysis", "linsolve", "material", "section", "math", "mesh", "memory"];
     for (a, bs) in &g.edges {
         if !core.contains(&top(a).as_str()) {
             continue;
@@ -171,6 +172,12 @@ fn the_core_knows_nothing_of_scene_fmi_or_the_api() {
                 a.join("::"),
                 b.join("::")
             );
+        }
+    }
+    // the memory estimates and limits import nothing of the crate
+    for (a, bs) in &g.edges {
+        if top(a) == "memory" {
+            assert!(bs.iter().all(|b| top(b) == "memory"), "{} imports {bs:?}", a.join("::"));
         }
     }
     // the scene is the input layer: it imports nothing of the solver (vector algebra aside)

@@ -69,7 +69,7 @@ fn dense(asm: &Assembly) -> Vec<Vec<f64>> {
 fn global_tangent_matches_finite_differences() {
     let scene = Scene::from_value(loaded_panel()).unwrap();
     let model = Model::new(&scene).unwrap();
-    let mut asm = Assembly::new(&model);
+    let mut asm = Assembly::new(&model).expect("assembly");
     // a deformed, moving state
     let mut x = model.reference_state();
     let mut v = vec![0.0; x.len()];
@@ -238,14 +238,14 @@ fn static_reactions_balance_loads_and_energy_is_half_work_in_linear_range() {
 fn load_totals_and_mass() {
     let scene = Scene::from_value(loaded_panel()).unwrap();
     let model = Model::new(&scene).unwrap();
-    let mut asm = Assembly::new(&model);
+    let mut asm = Assembly::new(&model).expect("assembly");
     let x = model.reference_state();
     let mut fe = vec![0.0; x.len()];
     asm.external(&model, &LoadPoint { t: 0.0, x: &x, inputs: &[], load_factor: 1.0 }, None, &mut fe).unwrap();
     // gravity only: total = m g
     let mut m2 = model.clone();
     m2.loads.clear();
-    let mut asm2 = Assembly::new(&m2);
+    let mut asm2 = Assembly::new(&m2).expect("assembly");
     asm2.external(&m2, &LoadPoint { t: 0.0, x: &x, inputs: &[], load_factor: 1.0 }, None, &mut fe).unwrap();
     let fz: f64 = (0..m2.mesh.num_nodes()).map(|n| fe[6 * n + 2]).sum();
     assert!((fz - m2.total_mass * -9.81).abs() < 1e-10 * m2.total_mass * 9.81, "{fz}");
@@ -272,7 +272,7 @@ fn pressure_on_flat_plate_totals_p_times_area() {
             .unwrap();
     v["loads"] = json!([{ "pressure": { "pressure": 7.0 } }]);
     let model = Model::new(&Scene::from_value(v).unwrap()).unwrap();
-    let mut asm = Assembly::new(&model);
+    let mut asm = Assembly::new(&model).expect("assembly");
     let x = model.reference_state();
     let mut fe = vec![0.0; x.len()];
     asm.external(&model, &LoadPoint { t: 0.0, x: &x, inputs: &[], load_factor: 1.0 }, None, &mut fe).unwrap();
@@ -327,7 +327,7 @@ fn prescribed_motion_reaction_matches_inertia() {
         sim.advance(1e-3).unwrap();
         let mut ma = vec![0.0; sim.state.a.len()];
         let st = sim.state.clone();
-        let asm = Assembly::new(&sim.model);
+        let asm = Assembly::new(&sim.model).expect("assembly");
         asm.mass_times(&sim.model, &st.a, &mut ma);
         let total: f64 = (0..sim.model.mesh.num_nodes()).map(|n| ma[6 * n + 2]).sum();
         let fz = sim.outputs()[0];
@@ -343,7 +343,7 @@ fn threaded_element_loop_matches_serial() {
     let mut results = Vec::new();
     for scene in [base, par] {
         let model = Model::new(&scene).unwrap();
-        let mut asm = Assembly::new(&model);
+        let mut asm = Assembly::new(&model).expect("assembly");
         let mut x = model.reference_state();
         for (i, &g) in model.free.iter().enumerate() {
             x[g] += 1e-3 * (i as f64 * 0.3).sin();

@@ -14,6 +14,7 @@ use super::{wrms, AttemptError, Context, Forces, SolveError, State};
 use crate::assembly::{LoadPoint, TangentWeights};
 use crate::model::settings::{InitialAcceleration, JacobianPolicy, TangentKind};
 use crate::model::{DynamicSettings, Dof, HhtSettings, Quantity};
+use crate::memory::{try_copy, try_vec, AllocError};
 use crate::problem::Problem;
 
 /// The HHT-alpha integrator and its buffers (allocated once: no allocation per step).
@@ -76,22 +77,27 @@ impl Coefficients {
 }
 
 impl Hht {
-    pub fn new(settings: DynamicSettings, model: &crate::model::Model, template: &State) -> Hht {
+    pub fn new(settings: DynamicSettings, model: &crate::model::Model, template: &State) -> Result<Hht, AllocError> {
         let ndof = model.ndof();
         let needs_final_eval = settings.integrator.alpha != 0.0
             || model.outputs.iter().any(|o| {
                 matches!(o.quantity, Quantity::ReactionForce | Quantity::ReactionMoment | Quantity::StrainEnergy)
             });
-        Hht {
+        let what = "integrator vectors";
+        Ok(Hht {
             settings,
             needs_final_eval,
             hold: (0.0, 0.0),
-            saved: template.clone(),
-            backup: template.clone(),
+            saved: template.try_clone()?,
+            backup: template.try_clone()?,
             held_inputs: Vec::new(),
-            forces: Forces::new(ndof),
-            next: Iterate { x1: template.x.clone(), v1: vec![0.0; ndof], a1: vec![0.0; ndof] },
-        }
+            forces: Forces::new(ndof)?,
+            next: Iterate {
+                x1: try_copy(&template.x, what)?,
+                v1: try_vec(ndof, 0.0, what)?,
+                a1: try_vec(ndof, 0.0, what)?,
+            },
+        })
     }
 
     fn integrator(&self) -> &HhtSettings {

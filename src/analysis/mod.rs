@@ -9,6 +9,7 @@ pub(crate) mod statics;
 
 use crate::assembly::{AssemblyError, LoadPoint};
 use crate::linsolve::LinearError;
+use crate::memory::{try_copy, try_vec, AllocError};
 use crate::model::{Analysis, Dof, Model};
 use crate::problem::Problem;
 use newton::Newton;
@@ -74,26 +75,43 @@ impl Clone for State {
 impl State {
     /// The state at rest in the reference configuration, at t = 0 with zero inputs; the first
     /// internal step is the scene's dt.
-    pub(crate) fn initial(model: &Model) -> State {
+    pub(crate) fn initial(model: &Model) -> Result<State, AllocError> {
         let ndof = model.ndof();
         let h0 = match &model.analysis {
             Analysis::Dynamic(d) => d.dt,
             Analysis::Static(_) => 1.0,
         };
-        State {
+        let what = "state vectors";
+        Ok(State {
             t: 0.0,
             x: model.reference_state(),
-            v: vec![0.0; ndof],
-            a: vec![0.0; ndof],
-            eas: vec![[0.0; 5]; model.elements.len() * model.section.layers.len()],
-            prev_force: vec![0.0; ndof],
-            reactions: vec![0.0; ndof],
+            v: try_vec(ndof, 0.0, what)?,
+            a: try_vec(ndof, 0.0, what)?,
+            eas: try_vec(model.elements.len() * model.section.layers.len(), [0.0; 5], what)?,
+            prev_force: try_vec(ndof, 0.0, what)?,
+            reactions: try_vec(ndof, 0.0, what)?,
             strain_energy: 0.0,
             inputs: vec![0.0; model.inputs.len()],
             inputs_prev: vec![0.0; model.inputs.len()],
             h_next: h0,
             good_steps: 0,
-        }
+        })
+    }
+
+    /// A copy whose large buffers are allocated fallibly (the rollback copies of an analysis).
+    pub(crate) fn try_clone(&self) -> Result<State, AllocError> {
+        let what = "rollback copies of the state";
+        Ok(State {
+            x: try_copy(&self.x, what)?,
+            v: try_copy(&self.v, what)?,
+            a: try_copy(&self.a, what)?,
+            eas: try_copy(&self.eas, what)?,
+            prev_force: try_copy(&self.prev_force, what)?,
+            reactions: try_copy(&self.reactions, what)?,
+            inputs: self.inputs.clone(),
+            inputs_prev: self.inputs_prev.clone(),
+            ..*self
+        })
     }
 }
 
@@ -215,8 +233,9 @@ pub(crate) struct Forces {
 }
 
 impl Forces {
-    pub fn new(ndof: usize) -> Forces {
-        Forces { fi: vec![0.0; ndof], fe: vec![0.0; ndof], ma: vec![0.0; ndof] }
+    pub fn new(ndof: usize) -> Result<Forces, AllocError> {
+        let what = "force vectors";
+        Ok(Forces { fi: try_vec(ndof, 0.0, what)?, fe: try_vec(ndof, 0.0, what)?, ma: try_vec(ndof, 0.0, what)? })
     }
 
     /// Internal forces (and the strain energy, the EAS parameters) and the full external loads

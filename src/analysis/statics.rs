@@ -6,6 +6,7 @@ use super::newton::{NewtonSettings, NewtonSystem};
 use super::{AttemptError, Context, Forces, SolveError, State};
 use crate::assembly::{LoadPoint, TangentWeights};
 use crate::model::{Dof, Model, StaticSettings};
+use crate::memory::{try_copy, try_vec, AllocError};
 use crate::problem::Problem;
 
 /// One converged load increment.
@@ -34,20 +35,20 @@ pub(crate) struct Statics {
 }
 
 impl Statics {
-    pub fn new(settings: StaticSettings, model: &Model, template: &State) -> Statics {
+    pub fn new(settings: StaticSettings, model: &Model, template: &State) -> Result<Statics, AllocError> {
         let ndof = model.ndof();
         let reference = model.reference_state();
-        Statics {
+        Ok(Statics {
             settings,
-            forces: Forces::new(ndof),
-            target: reference.clone(),
+            forces: Forces::new(ndof)?,
+            target: try_copy(&reference, "load stepping vectors")?,
             reference,
-            zero_v: vec![0.0; ndof],
+            zero_v: try_vec(ndof, 0.0, "load stepping vectors")?,
             length: model.mesh.extent().max(1e-300),
-            backup: template.clone(),
+            backup: template.try_clone()?,
             lambda: 0.0,
             increment: 0.0,
-        }
+        })
     }
 
     fn nominal_increment(&self) -> f64 {

@@ -18,7 +18,7 @@ use super::logger::{Cat, Logger};
 use super::machine::Mode;
 use super::types::fmi2OK;
 use super::vars::{ParamTarget, Role, Table, VarType, Variability};
-use crate::model::{InputKind, Load};
+use crate::model::{InputKind, Load, ModelError};
 use crate::scene::Scene;
 use crate::simulation::{Simulation, State, Stats};
 use std::path::{Path, PathBuf};
@@ -139,14 +139,22 @@ pub(crate) fn read_scene(resources: &Path, model_identifier: Option<&str>) -> Re
     Ok((text, path))
 }
 
-/// Scene, expanded JSON, table and GUID of a scene text (what both the packager and the
-/// binary derive).
+/// Scene, expanded JSON, table and GUID of a scene text, with the model built to check it
+/// (what the binary derives at `fmi2Instantiate`; a model over the memory limit is refused).
 pub fn describe(text: &str) -> Result<(Scene, serde_json::Value, Table, String), String> {
+    let described = describe_unbuilt(text)?;
+    crate::model::Model::new(&described.0).map_err(|e| format!("{e}"))?;
+    Ok(described)
+}
+
+/// Scene, expanded JSON, table and GUID of a validated scene text without building its model
+/// (the packager checks the model itself and may package one too large for its own machine).
+pub fn describe_unbuilt(text: &str) -> Result<(Scene, serde_json::Value, Table, String), String> {
     let raw = Scene::json_value(text).map_err(|e| format!("{e}"))?;
     let guid = super::xml::guid(&raw);
     let scene = Scene::from_value(raw).map_err(|e| format!("{e}"))?;
-    let model = crate::model::Model::new(&scene).map_err(|e| format!("{e}"))?;
-    let table = Table::new(&scene, &model).map_err(|e| format!("{e}"))?;
+    let interface = crate::model::Interface::of(&scene).map_err(|e| format!("{e}"))?;
+    let table = Table::new(&scene, &interface).map_err(|e| format!("{e}"))?;
     let expanded = serde_json::to_value(&scene).map_err(|e| format!("scene: {e}"))?;
     Ok((scene, expanded, table, guid))
 }
@@ -231,7 +239,10 @@ impl Adapter {
     /// non-tunable parameter differs from its start value).
     fn build(&self, params: &[f64]) -> Result<(Simulation, Vec<Load>), String> {
         let scene = self.scene_with(params)?;
-        let sim = Simulation::new(&scene).map_err(|e| format!("the parameters give an invalid model: {e}"))?;
+        let sim = Simulation::new(&scene).map_err(|e| match e {
+            ModelError::Memory(e) => format!("{e}"),
+            e => format!("the parameters give an invalid model: {e}"),
+        })?;
         let base = sim.model.loads.clone();
         Ok((sim, base))
     }
@@ -241,7 +252,7 @@ impl Adapter {
     fn scene_with(&self, params: &[f64]) -> Result<Scene, String> {
         let mut changed = Vec::new();
         for (k, p) in self.table.params.iter().enumerate() {
-            if let ParamTarget::Json(ptr) = &p.target {
+            if let ParamTarget::Json(ptr) | ParamTarget::JsonOrNull(ptr) = &p.target {
                 if params[k].to_bits() != p.start.to_bits() {
                     changed.push((k, ptr.clone()));
                 }
@@ -254,7 +265,9 @@ impl Adapter {
         for (k, ptr) in changed {
             let var = &self.table.vars[self.table.params[k].var];
             let val = params[k];
+            let none = val == 0.0 && matches!(self.table.params[k].target, ParamTarget::JsonOrNull(_));
             let num = match var.ty {
+                _ if none => serde_json::Value::Null,
                 VarType::Integer => serde_json::Value::from(val as i64),
                 VarType::Real => match serde_json::Number::from_f64(val) {
                     Some(n) => serde_json::Value::Number(n),

@@ -32,7 +32,7 @@ pub mod xml;
 
 // what the project's tools and tests use
 #[cfg(feature = "internals")]
-pub use adapter::{describe, Snapshot};
+pub use adapter::{describe, describe_unbuilt, Snapshot};
 #[cfg(feature = "internals")]
 pub use instance::{Instance, InstantiateError};
 #[cfg(feature = "internals")]

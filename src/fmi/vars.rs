@@ -5,8 +5,8 @@
 //! Value references are numbered 0, 1, 2, ... in table order (`time` is 0), unique across all
 //! base types.
 
-use crate::model::{InputKind, Model};
 use crate::model::Quantity;
+use crate::model::{InputKind, Interface};
 use crate::scene::{AnalysisSpec, DynamicSpec, MaterialSpec, Scene, StaticSpec};
 
 /// Causality of a variable.
@@ -66,6 +66,9 @@ pub enum ParamTarget {
     /// Multiplies the scene's own loads (forces, moments, edge loads, pressures; not gravity
     /// and not the FMU inputs). Tunable: applied to the running model between steps.
     LoadScale,
+    /// A JSON pointer as [`ParamTarget::Json`] whose value 0 stands for none (null): the
+    /// optional `memory_limit`.
+    JsonOrNull(String),
 }
 
 /// What a variable is.
@@ -275,6 +278,15 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
         AnalysisSpec::Dynamic(d) => dynamic_params(&mut c, d),
         AnalysisSpec::Static(s) => static_params(&mut c, s),
     }
+    c.push(Candidate {
+        name: "memory_limit".into(),
+        target: ParamTarget::JsonOrNull("/memory_limit".into()),
+        start: scene.memory_limit.unwrap_or(0.0),
+        ty: VarType::Real,
+        unit: None,
+        variability: Variability::Fixed,
+        description: "most memory the model may use, MiB (0: the memory available to the process)".into(),
+    });
     c
 }
 
@@ -541,8 +553,8 @@ fn real_var(
 }
 
 impl Table {
-    /// Builds the table of a validated scene and its model.
-    pub fn new(scene: &Scene, model: &Model) -> Result<Table, TableError> {
+    /// Builds the table of a validated scene and its model's interface.
+    pub fn new(scene: &Scene, model: &Interface) -> Result<Table, TableError> {
         let chosen = chosen(scene, candidates(scene))?;
         let (is_static, stop_time, step_size) = match &scene.analysis {
             AnalysisSpec::Dynamic(d) => (false, d.t_end, scene.fmi.step_size.or(d.output_interval).unwrap_or(d.dt)),
@@ -588,11 +600,11 @@ impl Table {
                 t.push(real_var(structured(name), Causality::Input, Some(0.0), unit, description, Role::Input(i)))?;
             t.inputs.push(var);
         }
-        for (i, o) in model.outputs.iter().enumerate() {
-            let description = output_description(scene, i, o.quantity);
-            let unit = output_unit(o.quantity);
+        for (i, (name, quantity)) in model.outputs.iter().enumerate() {
+            let description = output_description(scene, i, *quantity);
+            let unit = output_unit(*quantity);
             let var =
-                t.push(real_var(structured(&o.name), Causality::Output, None, unit, description, Role::Output(i)))?;
+                t.push(real_var(structured(name), Causality::Output, None, unit, description, Role::Output(i)))?;
             t.outputs.push(var);
         }
         Ok(t)

@@ -3,9 +3,11 @@
 //! scene; errors name the scene field.
 
 use super::held::check_held;
+use super::interface::InputTable;
 use super::*;
 use crate::element::{ElementRef, Quadrature, Remedies};
 use crate::material::Material;
+use crate::memory::{try_vec, try_with_capacity, Estimate, Limit};
 use crate::scene::{
     ConstraintSpec, DofSelection, LoadSpec, MaterialSpec, MeshSpec, NodeSetSpec, Scene, SceneError,
 };
@@ -70,11 +72,11 @@ fn resolve_set(
 }
 
 /// The mesh, and for an explicit mesh with node ids the map id -> node index.
-fn build_mesh(spec: &MeshSpec) -> Result<(Mesh, Option<BTreeMap<usize, usize>>), SceneError> {
+fn build_mesh(spec: &MeshSpec) -> Result<(Mesh, Option<BTreeMap<usize, usize>>), ModelError> {
     Ok(match spec {
-        MeshSpec::Plate(p) => (Mesh::plate(p.origin, p.x_axis, p.y_axis, p.length_x, p.length_y, p.nx, p.ny), None),
+        MeshSpec::Plate(p) => (Mesh::plate(p.origin, p.x_axis, p.y_axis, p.length_x, p.length_y, p.nx, p.ny)?, None),
         MeshSpec::CylinderPanel(c) => {
-            (Mesh::cylinder_panel(c.radius, c.angle_deg.to_radians(), c.length, c.nx, c.ny), None)
+            (Mesh::cylinder_panel(c.radius, c.angle_deg.to_radians(), c.length, c.nx, c.ny)?, None)
         }
         MeshSpec::Explicit(m) => {
             let ids = m.node_ids()?;
@@ -113,9 +115,14 @@ fn component(c: &Option<String>) -> usize {
 }
 
 impl Model {
-    /// Builds the model from a scene (validated first).
+    /// Builds the model from a scene (validated first), unless its memory estimate exceeds
+    /// the limit (the scene's `memory_limit` or what the process may allocate): that is
+    /// checked from the mesh size before anything large is allocated.
     pub fn new(scene: &Scene) -> Result<Model, ModelError> {
         scene.validate()?;
+        let memory_limit = Limit::of_process(scene.memory_limit);
+        let counts = super::footprint::counts(scene);
+        Estimate::before_build(&counts).check(&memory_limit)?;
         let (mesh, node_ids) = build_mesh(&scene.mesh)?;
         let section = build_section(scene)?;
         let elements = build_elements(scene, &mesh, &section)?;
@@ -123,10 +130,10 @@ impl Model {
         for (name, spec) in &scene.node_sets {
             node_sets.insert(name.clone(), resolve_set(&mesh, node_ids.as_ref(), name, spec)?);
         }
-        let mut inputs = InputTable::default();
+        let mut inputs = InputTable::of_scene(scene)?;
         let map = build_dof_map(scene, &mesh, &node_sets, &mut inputs)?;
         let loads = build_loads(scene, &mesh, &node_sets, &mut inputs)?;
-        let mut point_mass = vec![0.0; mesh.num_nodes()];
+        let mut point_mass = try_vec(mesh.num_nodes(), 0.0, "point masses")?;
         for m in &scene.point_masses {
             for &n in &node_sets[&m.set] {
                 point_mass[n] += m.mass;
@@ -156,6 +163,8 @@ impl Model {
             analysis,
             total_mass,
             threads: scene.threads,
+            memory_limit,
+            counts,
         })
     }
 }
@@ -180,11 +189,11 @@ fn build_section(scene: &Scene) -> Result<Section, SceneError> {
 }
 
 /// The elements' reference data; gradients must start normal to the surface and of unit length.
-fn build_elements(scene: &Scene, mesh: &Mesh, section: &Section) -> Result<Vec<ElementRef>, SceneError> {
+fn build_elements(scene: &Scene, mesh: &Mesh, section: &Section) -> Result<Vec<ElementRef>, ModelError> {
     let quad = Quadrature { in_plane: scene.element.in_plane_points, thickness: scene.element.thickness_points };
     let remedies = Remedies { ans: scene.element.ans, eas: scene.element.eas };
     let explicit = matches!(scene.mesh, MeshSpec::Explicit(_));
-    let mut elements = Vec::with_capacity(mesh.elements.len());
+    let mut elements = try_with_capacity(mesh.elements.len(), "element data")?;
     for e in 0..mesh.elements.len() {
         let q0 = mesh.element_vectors(e);
         let elem_path = if explicit {
@@ -233,42 +242,6 @@ fn check_node_gradients(mesh: &Mesh, e: usize, q0: &[V3; 8], er: &ElementRef, ex
     Ok(())
 }
 
-/// The model's inputs (FMU inputs) in the order the scene first names them, each driving one
-/// kind of quantity.
-#[derive(Default)]
-struct InputTable {
-    names: Vec<String>,
-    kinds: Vec<InputKind>,
-}
-
-impl InputTable {
-    /// The index of input `name` (registered on first use); `path` is the scene field.
-    fn index(&mut self, name: &Option<String>, kind: InputKind, path: &str) -> Result<Option<usize>, SceneError> {
-        let Some(n) = name else { return Ok(None) };
-        match self.names.iter().position(|x| x == n) {
-            Some(i) if self.kinds[i] == kind => Ok(Some(i)),
-            Some(i) => Err(SceneError::new(
-                path,
-                format!("input '{n}' already drives a {:?}; an input drives one kind of quantity", self.kinds[i]),
-            )),
-            None => {
-                if n.trim().is_empty() {
-                    return Err(SceneError::new(path, "an empty input name is not allowed"));
-                }
-                self.names.push(n.clone());
-                self.kinds.push(kind);
-                Ok(Some(self.names.len() - 1))
-            }
-        }
-    }
-
-    /// Indices of three optional component inputs.
-    fn index3(&mut self, names: &Option<[Option<String>; 3]>, kind: InputKind, path: &str) -> Result<[Option<usize>; 3], SceneError> {
-        let v = names.clone().unwrap_or([None, None, None]);
-        Ok([self.index(&v[0], kind, path)?, self.index(&v[1], kind, path)?, self.index(&v[2], kind, path)?])
-    }
-}
-
 /// The constraints and the DOF map they make.
 struct DofMap {
     dofs: Vec<Dof>,
@@ -301,9 +274,9 @@ fn build_dof_map(
     mesh: &Mesh,
     node_sets: &BTreeMap<String, Vec<usize>>,
     inputs: &mut InputTable,
-) -> Result<DofMap, SceneError> {
+) -> Result<DofMap, ModelError> {
     let ndof = 6 * mesh.num_nodes();
-    let mut dofs = vec![Dof::Free(0); ndof];
+    let mut dofs = try_vec(ndof, Dof::Free(0), "DOF map")?;
     let mut constraints = Vec::new();
     for (i, c) in scene.constraints.iter().enumerate() {
         let (name, set, sel, center) = match c {
@@ -325,7 +298,8 @@ fn build_dof_map(
                     return Err(SceneError::new(
                         &format!("constraints.{i}"),
                         format!("node {n} coordinate {d} is already constrained by another constraint"),
-                    ));
+                    )
+                    .into());
                 }
                 dofs[g] = if motion.is_some() { Dof::Prescribed(constraints.len()) } else { Dof::Fixed };
                 cdofs.push(g);
@@ -344,7 +318,7 @@ fn build_dof_map(
             center: center.unwrap_or(centroid),
         });
     }
-    let mut free = Vec::new();
+    let mut free = try_with_capacity(ndof, "free coordinates")?;
     for (g, d) in dofs.iter_mut().enumerate() {
         if *d == Dof::Free(0) {
             *d = Dof::Free(free.len());

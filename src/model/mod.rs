@@ -4,15 +4,19 @@
 //! stop at [`build`].
 
 mod build;
+mod footprint;
 mod held;
+mod interface;
 mod profile;
 pub mod settings;
 
+pub use interface::Interface;
 pub use profile::Profile;
 pub use settings::{Analysis, DynamicSettings, HhtSettings, Quantity, StaticSettings};
 
 use crate::element::ElementRef;
 use crate::math::*;
+use crate::memory::{AllocError, Counts, Estimate, Limit, MemoryError};
 use crate::mesh::Mesh;
 use crate::scene::SceneError;
 use crate::section::Section;
@@ -20,13 +24,17 @@ use crate::section::Section;
 /// Errors building a model from a scene.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ModelError {
+    /// A scene value refused (the field is named).
     Scene(SceneError),
+    /// The model does not fit in the memory limit.
+    Memory(MemoryError),
 }
 
 impl std::fmt::Display for ModelError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ModelError::Scene(e) => write!(f, "{e}"),
+            ModelError::Memory(e) => write!(f, "{e}"),
         }
     }
 }
@@ -34,6 +42,16 @@ impl std::error::Error for ModelError {}
 impl From<SceneError> for ModelError {
     fn from(e: SceneError) -> Self {
         ModelError::Scene(e)
+    }
+}
+impl From<MemoryError> for ModelError {
+    fn from(e: MemoryError) -> Self {
+        ModelError::Memory(e)
+    }
+}
+impl From<AllocError> for ModelError {
+    fn from(e: AllocError) -> Self {
+        ModelError::Memory(MemoryError::Alloc(e))
     }
 }
 
@@ -142,9 +160,19 @@ pub struct Model {
     pub total_mass: f64,
     /// Threads for element evaluation.
     pub threads: usize,
+    /// The memory the simulation may use (bytes), fixed when the model is built.
+    pub memory_limit: Limit,
+    /// The counts the memory estimates are made of.
+    pub counts: Counts,
 }
 
 impl Model {
+    /// The memory estimate made before the model was built (the factorization by its lower
+    /// bound; `Simulation::memory_estimate` has the fill).
+    pub fn memory_estimate(&self) -> Estimate {
+        Estimate::before_build(&self.counts)
+    }
+
     /// Number of coordinates, 6 per node (free and constrained).
     pub fn ndof(&self) -> usize {
         self.dofs.len()

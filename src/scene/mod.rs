@@ -78,6 +78,11 @@ pub struct Scene {
     /// What an FMU built from this scene exposes (parameters, inputs).
     #[serde(default)]
     pub fmi: FmiSpec,
+    /// Most memory the model may use (MiB); the memory available to the process rules when
+    /// it is smaller or when this is not given. A model whose estimate exceeds the limit is
+    /// refused before its large buffers are allocated.
+    #[serde(default)]
+    pub memory_limit: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

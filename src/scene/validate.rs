@@ -455,8 +455,11 @@ impl Scene {
         Ok(())
     }
 
-    /// The analysis settings.
+    /// The analysis settings and the memory limit.
     fn validate_analysis(&self) -> Result<(), SceneError> {
+        if let Some(m) = self.memory_limit {
+            positive("memory_limit", m)?;
+        }
         match &self.analysis {
             AnalysisSpec::Dynamic(d) => {
                 positive("analysis.dynamic.t_end", d.t_end)?;

@@ -177,8 +177,8 @@ pub fn peak_memory_mib() -> f64 {
 pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64, f64, f64, f64, f64) {
     let t_setup = Instant::now();
     let model = Model::new(&square_plate(n, threads)).expect("model");
-    let mut asm = Assembly::new(&model);
-    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto);
+    let mut asm = Assembly::new(&model).expect("assembly");
+    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto).expect("linear solver");
     let x = model.reference_state();
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];
@@ -211,15 +211,17 @@ pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64,
 /// microseconds per factorization and solve for dense, sparse supernodal, sparse simplicial).
 pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 3]) {
     let model = Model::new(&square_plate(n, 1)).expect("model");
-    let mut asm = Assembly::new(&model);
+    let mut asm = Assembly::new(&model).expect("assembly");
     let x = model.reference_state();
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];
     let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
     asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
     let methods = [Method::Dense, Method::Supernodal, Method::Simplicial];
-    let mut solvers: Vec<LinearSolver> =
-        methods.iter().map(|&m| LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, m)).collect();
+    let mut solvers: Vec<LinearSolver> = methods
+        .iter()
+        .map(|&m| LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, m).expect("linear solver"))
+        .collect();
     let rhs0: Vec<f64> = (0..asm.n).map(|i| 1.0 + (i % 7) as f64).collect();
     let mut rhs = rhs0.clone();
     for s in &mut solvers {
@@ -306,4 +308,23 @@ pub fn fmu_adapter_timing(scene_path: &std::path::Path, dt: f64, steps: usize, r
         }
     }
     (stats(a).0, stats(b).0)
+}
+
+/// The memory of the clamped square plate of `n` x `n` elements solved statically in one load
+/// step, with `structural_damping` (a damped plate is factorized by LU): (unknowns, the estimate
+/// before the model is built, the estimate with the fill (bytes), the peak resident memory of
+/// this process before and after (MiB), whether the solve succeeded). Run it in a fresh
+/// process: the peak is the process's.
+pub fn memory_once(n: usize, damping: f64) -> Result<(usize, u64, u64, f64, f64, bool), String> {
+    let start = peak_memory_mib();
+    let mut scene = square_plate(n, 1);
+    scene.structural_damping = damping;
+    if let ancf_shell::scene::AnalysisSpec::Static(s) = &mut scene.analysis {
+        s.load_steps = 1;
+    }
+    let mut sim = Simulation::new(&scene).map_err(|e| e.to_string())?;
+    let before = sim.model.memory_estimate().total();
+    let after = sim.memory_estimate().total();
+    let ok = sim.solve_static(|_, _| {}).is_ok();
+    Ok((sim.model.free.len(), before, after, start, peak_memory_mib(), ok))
 }

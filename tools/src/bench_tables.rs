@@ -23,8 +23,10 @@ pub fn cli(args: &[String]) -> Result<(), String> {
         "fmu" => fmu(),
         "accuracy" => accuracy(),
         "cases" => cases(),
+        "memory" => memory(args),
+        "memory-one" => memory_one(args),
         other => Err(format!(
-            "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], cases, accuracy, fmu)"
+            "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], cases, accuracy, fmu, memory [sizes] [damping])"
         )),
     }
 }
@@ -239,5 +241,37 @@ pub fn cases() -> Result<(), String> {
             );
         }
     }
+    Ok(())
+}
+
+/// The memory estimates against the measured peak, the clamped square plate solved statically
+/// (one load step), each size in its own process: `bench memory [sizes] [damping]`.
+pub fn memory(args: &[String]) -> Result<(), String> {
+    let sizes = args.get(1).cloned().unwrap_or_else(|| "16,32,64,128,256".into());
+    let damping = args.get(2).cloned().unwrap_or_else(|| "0".into());
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
+    println!("structural damping {damping} (0: Cholesky; > 0: LU)");
+    println!("| plate | unknowns | estimate before build (MiB) | estimate with the fill (MiB) | peak (MiB) | peak above the process's start (MiB) | solved |");
+    println!("|---|---|---|---|---|---|---|");
+    for n in sizes.split(',') {
+        let out = std::process::Command::new(&exe)
+            .args(["bench", "memory-one", n, &damping])
+            .output()
+            .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        let row = text.lines().find(|l| l.starts_with('|')).map(str::to_string);
+        let err = String::from_utf8_lossy(&out.stderr).trim().to_string();
+        println!("{}", row.unwrap_or_else(|| format!("| {n}x{n} | {err} |")));
+    }
+    Ok(())
+}
+
+/// One row of `bench memory` (run by it in a child process).
+fn memory_one(args: &[String]) -> Result<(), String> {
+    let n: usize = args.get(1).and_then(|v| v.parse().ok()).ok_or("usage: bench memory-one N [damping]")?;
+    let damping: f64 = args.get(2).and_then(|v| v.parse().ok()).unwrap_or(0.0);
+    let (dofs, before, after, start, peak, ok) = memory_once(n, damping)?;
+    let mib = |b: u64| b as f64 / 1048576.0;
+    println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {peak:.1} | {:.1} | {ok} |", mib(before), mib(after), peak - start);
     Ok(())
 }

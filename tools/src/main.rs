@@ -93,7 +93,7 @@ fn cmd_run(args: &[String]) -> ExitCode {
         Err(e) => return fail(&format!("{e}")),
     };
     let built = match linear_method_override() {
-        Some(m) => Model::new(&scene).map(|model| Simulation::with_linear_method(model, m)),
+        Some(m) => Model::new(&scene).and_then(|model| Simulation::with_linear_method(model, m)),
         None => Simulation::new(&scene),
     };
     let mut sim = match built {

@@ -73,6 +73,9 @@ pub fn cli(args: &[String]) -> ExitCode {
             println!("fmu          {}", out.display());
             println!("model        {} (GUID {})", info.model_identifier, info.guid);
             println!("variables    {}", info.variables);
+            if let Some(note) = info.note {
+                eprintln!("ancf-shell package: note: {note}");
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -94,13 +97,29 @@ pub struct PackageInfo {
     pub model_identifier: String,
     pub guid: String,
     pub variables: usize,
+    /// Why the model could not be checked on this machine (it does not fit in its memory).
+    pub note: Option<String>,
+}
+
+/// Builds the model of `scene` to check it. A model too large for this machine's memory is
+/// not an error (the FMU may run on a larger one, and refuses it at `fmi2Instantiate` where it
+/// does not fit): the note says so.
+fn check_model(scene: &ancf_shell::Scene) -> Result<Option<String>, String> {
+    match ancf_shell::model::Model::new(scene) {
+        Ok(_) => Ok(None),
+        Err(ancf_shell::ModelError::Memory(e)) => {
+            Ok(Some(format!("the model was not built here ({e}); an FMU instance refuses it where it does not fit")))
+        }
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Packages `scene` with the shared library `lib` into `out`.
 pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo, String> {
     let text =
         std::fs::read_to_string(scene_path).map_err(|e| format!("cannot read scene {}: {e}", scene_path.display()))?;
-    let (scene, _, table, guid) = ancf_shell::fmi::describe(&text)?;
+    let (scene, _, table, guid) = ancf_shell::fmi::describe_unbuilt(&text)?;
+    let note = check_model(&scene)?;
     let id = model_identifier(&scene);
     let xml = model_description(&scene, &table, &guid);
     let so = std::fs::read(lib).map_err(|e| format!("cannot read the library {}: {e}", lib.display()))?;
@@ -122,7 +141,7 @@ pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo,
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
     std::fs::write(out, bytes).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-    Ok(PackageInfo { model_identifier: id, guid, variables: table.vars.len() })
+    Ok(PackageInfo { model_identifier: id, guid, variables: table.vars.len(), note })
 }
 
 fn index_html(scene: &ancf_shell::Scene, t: &Table, id: &str, guid: &str) -> String {

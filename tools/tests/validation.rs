@@ -31,6 +31,12 @@ fn set(mut v: Value, pointer: &str, x: Value) -> Value {
     v
 }
 
+/// `v` with the top-level field `key` set to `x`.
+fn with(mut v: Value, key: &str, x: Value) -> Value {
+    v[key] = x;
+    v
+}
+
 fn remove(mut v: Value, pointer: &str, key: &str) -> Value {
     v.pointer_mut(pointer).unwrap().as_object_mut().unwrap().remove(key);
     v
@@ -194,6 +200,7 @@ fn cases() -> Vec<(&'static str, String, Vec<&'static str>)> {
             )),
             vec!["materials.steel_like.isotropic.rho", "rho s^3", "underflows"],
         ),
+        ("zero memory limit", t(with(iso(), "memory_limit", json!(0.0))), vec!["memory_limit", "0", "> 0"]),
     ]
 }
 
