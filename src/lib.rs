@@ -32,7 +32,7 @@ macro_rules! internal_modules {
     )*};
 }
 
-internal_modules!(analysis, assembly, element, linsolve, material, math, mesh, model, output, problem, section);
+internal_modules!(analysis, assembly, element, linsolve, material, math, memory, mesh, model, output, problem, section);
 
 // The FMI layer, declared once outside the macro so that cbindgen finds the exports; the
 // project's tools and tests reach its internals through `fmi_internals`.
@@ -40,18 +40,16 @@ mod fmi;
 #[cfg(feature = "internals")]
 #[doc(hidden)]
 pub mod fmi_internals {
-    pub use crate::fmi::*;
+    // named, not a glob: cbindgen loses the exports behind a glob re-export
+    pub use crate::fmi::{describe, describe_unbuilt, ffi, hash, logger, state, types, vars, xml};
+    pub use crate::fmi::{Instance, InstantiateError, Logger, Mode, Sink, Snapshot, Table};
 }
-
-// cbindgen, which writes include/ancf_shell.h from src/fmi/ffi.rs, does not expand macros: this
-// declaration, never compiled, shows it the FMI layer.
-#[cfg(cbindgen)]
-mod fmi;
 
 pub mod run;
 pub mod scene;
 mod simulation;
 
+pub use memory::{AllocError, Estimate, Limit, LimitSource, MemoryError};
 pub use model::ModelError;
 pub use run::{run, RunResult};
 pub use scene::{Scene, SceneError};

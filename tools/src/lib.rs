@@ -13,3 +13,4 @@ pub mod extremes;
 pub mod fuzzing;
 pub mod output;
 pub mod package;
+pub mod summary;

@@ -127,7 +127,7 @@ fn main() -> ExitCode {
 fn simulation(args: &RunArgs) -> Result<Simulation, String> {
     let scene = Scene::load(&args.scene, &args.sets).map_err(|e| e.to_string())?;
     let built = match linear_method_override() {
-        Some(m) => Model::new(&scene).map(|model| Simulation::with_linear_method(model, m)),
+        Some(m) => Model::new(&scene).and_then(|model| Simulation::with_linear_method(model, m)),
         None => Simulation::new(&scene),
     };
     built.map_err(|e| e.to_string())
@@ -191,7 +191,7 @@ fn summary(scene: &Path, sim: &Simulation, res: &RunResult, out: Option<&Path>) 
     );
     println!("cpu time     {:.3} s (thread)", res.cpu_seconds);
     if let Some((t, v)) = res.rows.last() {
-        println!("final        t = {t}");
+        println!("final        t = {}", ancf_shell_tools::summary::time_text(*t));
         for (n, x) in res.names.iter().zip(v) {
             println!("  {n:<14} {x:.9}");
         }

@@ -35,6 +35,9 @@ pub fn cli(scene: &Path, out: &Path, lib: Option<PathBuf>) -> ExitCode {
             println!("fmu          {}", out.display());
             println!("model        {} (GUID {})", info.model_identifier, info.guid);
             println!("variables    {}", info.variables);
+            if let Some(note) = info.note {
+                eprintln!("ancf-shell package: note: {note}");
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -56,6 +59,21 @@ pub struct PackageInfo {
     pub model_identifier: String,
     pub guid: String,
     pub variables: usize,
+    /// Why the model could not be checked on this machine (it does not fit in its memory).
+    pub note: Option<String>,
+}
+
+/// Builds the model of `scene` to check it. A model too large for this machine's memory is
+/// not an error (the FMU may run on a larger one, and refuses it at `fmi2Instantiate` where it
+/// does not fit): the note says so.
+fn check_model(scene: &ancf_shell::Scene) -> Result<Option<String>, String> {
+    match ancf_shell::model::Model::new(scene) {
+        Ok(_) => Ok(None),
+        Err(ancf_shell::ModelError::Memory(e)) => {
+            Ok(Some(format!("the model was not built here ({e}); an FMU instance refuses it where it does not fit")))
+        }
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Packages `scene` with the shared library `lib` into `out`.
@@ -76,7 +94,8 @@ pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo,
 /// `resources/`, and the packaged scene names it there.
 pub fn fmu_bytes(scene_path: &Path, text: &str, so: &[u8]) -> Result<(Vec<u8>, PackageInfo), String> {
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    let (scene, _, table, guid) = ancf_shell::fmi_internals::describe(text, base)?;
+    let (scene, _, table, guid) = ancf_shell::fmi_internals::describe_unbuilt(text, base)?;
+    let note = check_model(&scene)?;
     let (text, mesh) = with_mesh_file(text, base)?;
     let id = model_identifier(&scene);
     let xml = model_description(&scene, &table, &guid);
@@ -99,7 +118,7 @@ pub fn fmu_bytes(scene_path: &Path, text: &str, so: &[u8]) -> Result<(Vec<u8>, P
         files.insert(3, (format!("resources/{name}"), bytes.as_slice(), false));
     }
     let bytes = archive(&files).map_err(|e| format!("cannot write the archive: {e}"))?;
-    Ok((bytes, PackageInfo { model_identifier: id, guid, variables: table.vars.len() }))
+    Ok((bytes, PackageInfo { model_identifier: id, guid, variables: table.vars.len(), note }))
 }
 
 /// A mesh file to package: its name in `resources/` and its bytes.
