@@ -89,7 +89,7 @@ impl ElementJob<'_> {
             let slot = (e - start) * nl;
             let req = EvalRequest { q: &q, qd: &qd, ck, cd, want_tangent: want_h };
             evaluate(&self.model.elements[e], &req, ws, &mut eas[slot..slot + nl], out)
-            .map_err(|error| AssemblyError::Element { element: e, error })?;
+                .map_err(|error| AssemblyError::Element { element: e, error })?;
             energy += out.energy;
             for a in 0..24 {
                 f[g[a]] += out.f[a];

@@ -20,22 +20,72 @@
 // strain components); index loops say that more plainly than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
-/// Declares the solver's internal modules: crate-private, or public (hidden from the docs) with
-/// the `internals` feature that the project's tools and tests enable.
-macro_rules! internal_modules {
-    ($($name:ident),* $(,)?) => {$(
-        #[cfg(feature = "internals")]
-        #[doc(hidden)]
-        pub mod $name;
-        #[cfg(not(feature = "internals"))]
-        mod $name;
-    )*};
-}
+// The solver's internal modules: crate-private, or public (hidden from the docs) with the
+// `internals` feature that the project's tools and tests enable. Written out, not by a macro,
+// so that rustfmt and cbindgen see them.
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod analysis;
+#[cfg(not(feature = "internals"))]
+mod analysis;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod assembly;
+#[cfg(not(feature = "internals"))]
+mod assembly;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod element;
+#[cfg(not(feature = "internals"))]
+mod element;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod linsolve;
+#[cfg(not(feature = "internals"))]
+mod linsolve;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod material;
+#[cfg(not(feature = "internals"))]
+mod material;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod math;
+#[cfg(not(feature = "internals"))]
+mod math;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod memory;
+#[cfg(not(feature = "internals"))]
+mod memory;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod mesh;
+#[cfg(not(feature = "internals"))]
+mod mesh;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod model;
+#[cfg(not(feature = "internals"))]
+mod model;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod output;
+#[cfg(not(feature = "internals"))]
+mod output;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod problem;
+#[cfg(not(feature = "internals"))]
+mod problem;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
+pub mod section;
+#[cfg(not(feature = "internals"))]
+mod section;
 
-internal_modules!(analysis, assembly, element, linsolve, material, math, memory, mesh, model, output, problem, section);
-
-// The FMI layer, declared once outside the macro so that cbindgen finds the exports; the
-// project's tools and tests reach its internals through `fmi_internals`.
+// The FMI layer, declared once so that cbindgen finds the exports once; the project's tools
+// and tests reach its internals through `fmi_internals`.
 mod fmi;
 #[cfg(feature = "internals")]
 #[doc(hidden)]

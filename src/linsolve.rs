@@ -202,8 +202,10 @@ impl LinearSolver {
     /// The symbolic Cholesky factorization (AMD ordering), computed on first use.
     fn cholesky_symbolic(&mut self) -> Result<&SymbolicCholesky<usize>, LinearError> {
         if self.chol.is_none() {
-            let params =
-                CholeskySymbolicParams { supernodal_flop_ratio_threshold: self.supernodal_threshold(), ..Default::default() };
+            let params = CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: self.supernodal_threshold(),
+                ..Default::default()
+            };
             let sym = factorize_symbolic_cholesky(self.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
                 .map_err(|e| symbolic_error(e, "symbolic Cholesky factorization", self.row_idx.len()))?;
             self.chol = Some(sym);
@@ -326,8 +328,11 @@ impl LinearSolver {
     fn ensure_mem(&mut self, req: StackReq) -> Result<(), LinearError> {
         if self.mem.len() < req.unaligned_bytes_required() + 4096 {
             let bytes = req.unaligned_bytes_required() as u64;
-            self.mem = MemBuffer::try_new(req)
-                .map_err(|_| LinearError::Memory { what: "factorization workspace", bytes, left: None })?;
+            self.mem = MemBuffer::try_new(req).map_err(|_| LinearError::Memory {
+                what: "factorization workspace",
+                bytes,
+                left: None,
+            })?;
         }
         Ok(())
     }

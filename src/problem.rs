@@ -26,7 +26,12 @@ impl Problem<'_> {
 
     /// External forces at `at` into `f`; with `tangent`, `-ck dF/dx` of follower loads added
     /// to the matrix values.
-    pub fn external(&mut self, at: &LoadPoint, tangent: Option<TangentWeights>, f: &mut [f64]) -> Result<(), AssemblyError> {
+    pub fn external(
+        &mut self,
+        at: &LoadPoint,
+        tangent: Option<TangentWeights>,
+        f: &mut [f64],
+    ) -> Result<(), AssemblyError> {
         self.asm.external(self.model, at, tangent, f)
     }
 

@@ -12,9 +12,9 @@
 use super::newton::{NewtonSettings, NewtonSystem};
 use super::{wrms, AttemptError, Context, Forces, SolveError, State};
 use crate::assembly::{LoadPoint, TangentWeights};
-use crate::model::settings::{InitialAcceleration, JacobianPolicy, TangentKind};
-use crate::model::{DynamicSettings, Dof, HhtSettings, Quantity};
 use crate::memory::{try_copy, try_vec, AllocError};
+use crate::model::settings::{InitialAcceleration, JacobianPolicy, TangentKind};
+use crate::model::{Dof, DynamicSettings, HhtSettings, Quantity};
 use crate::problem::Problem;
 
 /// The HHT-alpha integrator and its buffers (allocated once: no allocation per step).

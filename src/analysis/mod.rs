@@ -192,7 +192,10 @@ pub(crate) enum AttemptError {
     Assembly(AssemblyError),
     Linear(LinearError),
     /// Newton used up its iterations; the residual norms of the attempt.
-    Iterations { max: usize, residuals: Vec<f64> },
+    Iterations {
+        max: usize,
+        residuals: Vec<f64>,
+    },
     Diverged(String),
 }
 

@@ -5,8 +5,8 @@
 use super::newton::{NewtonSettings, NewtonSystem};
 use super::{AttemptError, Context, Forces, SolveError, State};
 use crate::assembly::{LoadPoint, TangentWeights};
-use crate::model::{Dof, Model, StaticSettings};
 use crate::memory::{try_copy, try_vec, AllocError};
+use crate::model::{Dof, Model, StaticSettings};
 use crate::problem::Problem;
 
 /// One converged load increment.

@@ -426,12 +426,11 @@ impl AnsResultants {
 }
 
 /// The geometric (stress) stiffness, accumulated on the 8x8 scalar pattern (the same for the
-/// three components) and in ANS resultants.
+/// three components) and in ANS resultants (of the stresses times weight and ck).
 #[derive(Default)]
 struct Geometric {
     k8: [[f64; 8]; 8],
-    kz: [f64; 4],
-    kans: [f64; 4],
+    ans: AnsResultants,
 }
 
 impl Geometric {
@@ -446,13 +445,7 @@ impl Geometric {
                 std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j]),
             ];
             add_outer::<F, _>(&mut self.k8, &[s[0], s[1]], &v);
-            for k in 0..4 {
-                self.kz[k] += t[3] * pt.sv[k];
-            }
-            self.kans[0] += t[4] * pt.aw[0];
-            self.kans[1] += t[4] * pt.aw[1];
-            self.kans[2] += t[5] * pt.aw[2];
-            self.kans[3] += t[5] * pt.aw[3];
+            self.ans.add(t, pt);
         } else {
             let v: [[f64; 8]; 3] = [
                 std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j] + t[4] * s[2][j]),
@@ -470,13 +463,14 @@ impl Geometric {
         if ans {
             let a = &er.ans_s;
             let c = er.thickness;
+            let (kz, kans) = (&self.ans.fz, &self.ans.fans);
             for k in 0..4 {
-                k8[2 * k + 1][2 * k + 1] += self.kz[k] * 0.25 * c * c;
+                k8[2 * k + 1][2 * k + 1] += kz[k] * 0.25 * c * c;
             }
-            add_sym_outer(k8, &a[0][0], &a[0][2], self.kans[0]);
-            add_sym_outer(k8, &a[1][0], &a[1][2], self.kans[1]);
-            add_sym_outer(k8, &a[2][1], &a[2][2], self.kans[2]);
-            add_sym_outer(k8, &a[3][1], &a[3][2], self.kans[3]);
+            add_sym_outer(k8, &a[0][0], &a[0][2], kans[0]);
+            add_sym_outer(k8, &a[1][0], &a[1][2], kans[1]);
+            add_sym_outer(k8, &a[2][1], &a[2][2], kans[2]);
+            add_sym_outer(k8, &a[3][1], &a[3][2], kans[3]);
         }
         for i in 0..8 {
             for j in 0..8 {
@@ -537,50 +531,50 @@ impl ElementData {
         let ad = er.damping;
         let damped = ad != 0.0;
         let ans = er.remedies.ans;
-    let mut u = [[0.0; 3]; 8];
-    for j in 0..8 {
-        u[j] = sub(&q[j], &er.q0[j]);
-    }
-    // Per-element ANS data: strain samples, the sampling-point derivatives of q and the ANS
-    // rows of B(q) (also the force's ANS part).
-    let fr = Frames::new(q, &er.ans_t);
-    let (samples, rows_q) = if ans {
-        let fu = Frames::new(&u, &er.ans_t);
-        (Some(AnsSamples::new(&er.q0, &u, &er.frames0, &fu, er.thickness)), Some(AnsRows::new(q, &fr, er)))
-    } else {
-        (None, None)
-    };
-    // ANS strain rates are bilinear in (q, qd) at the samples: per element too.
-    let mut rate_z = [0.0; 4];
-    let mut rate_s = [0.0; 4];
-    let frd = if damped { Some(Frames::new(qd, &er.ans_t)) } else { None };
-    if let (true, Some(frd)) = (ans, &frd) {
-        let c2 = 0.25 * er.thickness * er.thickness;
-        for k in 0..4 {
-            rate_z[k] = c2 * dot(&q[2 * k + 1], &qd[2 * k + 1]);
-        }
-        let g = |p: usize, m: usize| dot(&fr.rs[p][m], &frd.rs[p][2]) + dot(&frd.rs[p][m], &fr.rs[p][2]);
-        rate_s = [g(0, 0), g(1, 0), g(2, 1), g(3, 1)];
-    }
-    // weight of the symmetric material part B^T C B: stiffness plus the damping-rate part
-    let fsym = ck + cd * ad;
-    // The damped tangent is B(q)^T C B(qbar), qbar = fsym q + ck ad qd (B is linear in its field).
-    let kd = ck * ad;
-    let mut qbar = [[0.0; 3]; 8];
-    let rows_bar = if want_h && damped {
+        let mut u = [[0.0; 3]; 8];
         for j in 0..8 {
-            for d in 0..3 {
-                qbar[j][d] = fsym * q[j][d] + kd * qd[j][d];
-            }
+            u[j] = sub(&q[j], &er.q0[j]);
         }
-        if ans {
-            Some(AnsRows::new(&qbar, &Frames::new(&qbar, &er.ans_t), er))
+        // Per-element ANS data: strain samples, the sampling-point derivatives of q and the ANS
+        // rows of B(q) (also the force's ANS part).
+        let fr = Frames::new(q, &er.ans_t);
+        let (samples, rows_q) = if ans {
+            let fu = Frames::new(&u, &er.ans_t);
+            (Some(AnsSamples::new(&er.q0, &u, &er.frames0, &fu, er.thickness)), Some(AnsRows::new(q, &fr, er)))
+        } else {
+            (None, None)
+        };
+        // ANS strain rates are bilinear in (q, qd) at the samples: per element too.
+        let mut rate_z = [0.0; 4];
+        let mut rate_s = [0.0; 4];
+        let frd = if damped { Some(Frames::new(qd, &er.ans_t)) } else { None };
+        if let (true, Some(frd)) = (ans, &frd) {
+            let c2 = 0.25 * er.thickness * er.thickness;
+            for k in 0..4 {
+                rate_z[k] = c2 * dot(&q[2 * k + 1], &qd[2 * k + 1]);
+            }
+            let g = |p: usize, m: usize| dot(&fr.rs[p][m], &frd.rs[p][2]) + dot(&frd.rs[p][m], &fr.rs[p][2]);
+            rate_s = [g(0, 0), g(1, 0), g(2, 1), g(3, 1)];
+        }
+        // weight of the symmetric material part B^T C B: stiffness plus the damping-rate part
+        let fsym = ck + cd * ad;
+        // The damped tangent is B(q)^T C B(qbar), qbar = fsym q + ck ad qd (B is linear in its field).
+        let kd = ck * ad;
+        let mut qbar = [[0.0; 3]; 8];
+        let rows_bar = if want_h && damped {
+            for j in 0..8 {
+                for d in 0..3 {
+                    qbar[j][d] = fsym * q[j][d] + kd * qd[j][d];
+                }
+            }
+            if ans {
+                Some(AnsRows::new(&qbar, &Frames::new(&qbar, &er.ans_t), er))
+            } else {
+                None
+            }
         } else {
             None
-        }
-    } else {
-        None
-    };
+        };
         ElementData { u, samples, rows_q, rate_z, rate_s, rows_bar, fsym, kd }
     }
 }

@@ -8,9 +8,9 @@ pub mod shape;
 #[cfg(feature = "internals")]
 pub use kernel::cap_simd;
 pub use kernel::{evaluate, ElementOutput, EvalRequest, KernelError, Workspace};
-pub use reference::{ElementRef, Quadrature, Remedies};
 #[cfg(test)]
 use reference::GeometryError;
+pub use reference::{ElementRef, Quadrature, Remedies};
 
 #[cfg(test)]
 mod tests;

@@ -296,14 +296,21 @@ impl PlyFrame {
         // this layer's ply angle.
         let (jc, _) = jacobian(q0, 0.0, 0.0, 0.0, c);
         let detc = det3_cols(&jc);
-        let gcc = inv3_cols(&jc).ok_or(GeometryError::NonPositiveJacobian { xi: 0.0, eta: 0.0, zeta: 0.0, det: detc })?;
+        let gcc =
+            inv3_cols(&jc).ok_or(GeometryError::NonPositiveJacobian { xi: 0.0, eta: 0.0, zeta: 0.0, det: detc })?;
         let t0 = strain_transform(&gcc, &fiber_frame(&jc, layer.angle));
         Ok(PlyFrame { cmat: layer.material.stiffness_matrix(), t0, detc, angle: layer.angle })
     }
 
     /// The data of the quadrature point (xi, eta, zeta) with quadrature weight `wq` (without
     /// the Jacobian determinant).
-    fn point(&self, q0: &[V3; 8], c: f64, (xi, eta, zeta): (f64, f64, f64), wq: f64) -> Result<PointRef, GeometryError> {
+    fn point(
+        &self,
+        q0: &[V3; 8],
+        c: f64,
+        (xi, eta, zeta): (f64, f64, f64),
+        wq: f64,
+    ) -> Result<PointRef, GeometryError> {
         let (j, s) = jacobian(q0, xi, eta, zeta, c);
         let det = det3_cols(&j);
         if det.is_nan() || det <= 0.0 || !det.is_finite() {
@@ -344,16 +351,7 @@ impl PlyFrame {
                 gcg[a][b] = (0..6).map(|k| g[k][a] * cg[k][b]).sum();
             }
         }
-        Ok(PointRef {
-            s,
-            w: wq * det,
-            c_par,
-            cg_par,
-            gcg,
-            r0: j,
-            sv: values(xi, eta),
-            aw: ans_weights(xi, eta),
-        })
+        Ok(PointRef { s, w: wq * det, c_par, cg_par, gcg, r0: j, sv: values(xi, eta), aw: ans_weights(xi, eta) })
     }
 
     /// EAS: G = detJc/detJ * T0 * M(xi, eta, zeta). zeta is the laminate's thickness

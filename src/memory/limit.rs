@@ -115,7 +115,10 @@ fn cgroup_headroom() -> Option<u64> {
         let (root, files) = if controllers.is_empty() {
             (Path::new("/sys/fs/cgroup"), ("memory.max", "memory.current", "inactive_file "))
         } else if controllers.split(',').any(|c| c == "memory") {
-            (Path::new("/sys/fs/cgroup/memory"), ("memory.limit_in_bytes", "memory.usage_in_bytes", "total_inactive_file "))
+            (
+                Path::new("/sys/fs/cgroup/memory"),
+                ("memory.limit_in_bytes", "memory.usage_in_bytes", "total_inactive_file "),
+            )
         } else {
             continue;
         };

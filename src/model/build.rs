@@ -8,9 +8,7 @@ use super::*;
 use crate::element::{ElementRef, Quadrature, Remedies};
 use crate::material::Material;
 use crate::memory::{try_vec, try_with_capacity, Estimate, Limit};
-use crate::scene::{
-    ConstraintSpec, DofSelection, LoadSpec, MaterialSpec, MeshSpec, NodeSetSpec, Scene, SceneError,
-};
+use crate::scene::{ConstraintSpec, DofSelection, LoadSpec, MaterialSpec, MeshSpec, NodeSetSpec, Scene, SceneError};
 use crate::section::{Layer, Section};
 use std::collections::BTreeMap;
 
@@ -185,7 +183,11 @@ fn build_section(scene: &Scene) -> Result<Section, SceneError> {
         layers: scene
             .layers
             .iter()
-            .map(|l| Layer { material: materials[l.material.as_str()].clone(), thickness: l.thickness, angle: l.angle_deg.to_radians() })
+            .map(|l| Layer {
+                material: materials[l.material.as_str()].clone(),
+                thickness: l.thickness,
+                angle: l.angle_deg.to_radians(),
+            })
             .collect(),
         damping: scene.structural_damping,
     })
@@ -214,7 +216,13 @@ fn build_elements(scene: &Scene, mesh: &Mesh, section: &Section) -> Result<Vec<E
 
 /// The normal check at the nodes of element `e`: D of unit length, within 45 degrees of the
 /// direction X_xi x X_eta.
-fn check_node_gradients(mesh: &Mesh, e: usize, q0: &[V3; 8], er: &ElementRef, explicit: bool) -> Result<(), SceneError> {
+fn check_node_gradients(
+    mesh: &Mesh,
+    e: usize,
+    q0: &[V3; 8],
+    er: &ElementRef,
+    explicit: bool,
+) -> Result<(), SceneError> {
     for k in 0..4 {
         let a = crate::element::shape::NODE_XI[k];
         let s = crate::element::shape::coefficient_vectors(a[0], a[1], 0.0, er.thickness);
@@ -264,7 +272,11 @@ fn motion_of(c: &ConstraintSpec, i: usize, inputs: &mut InputTable) -> Result<Op
         None => [Profile::ZERO, Profile::ZERO, Profile::ZERO],
     };
     Ok(Some(Motion {
-        translation_inputs: inputs.index3(translation_inputs, InputKind::Translation, &format!("{path}.translation_inputs"))?,
+        translation_inputs: inputs.index3(
+            translation_inputs,
+            InputKind::Translation,
+            &format!("{path}.translation_inputs"),
+        )?,
         angle_input: inputs.index(angle_input, InputKind::Angle, &format!("{path}.angle_input"))?,
         translation,
         axis: *rotation_axis,
@@ -410,7 +422,12 @@ fn build_springs(scene: &Scene, mesh: &Mesh, node_sets: &BTreeMap<String, Vec<us
     let mut springs = Vec::new();
     for s in &scene.springs {
         for &n in &node_sets[&s.set] {
-            springs.push(Spring { node: n, k: s.stiffness, c: s.damping, anchor: s.anchor.unwrap_or(mesh.positions[n]) });
+            springs.push(Spring {
+                node: n,
+                k: s.stiffness,
+                c: s.damping,
+                anchor: s.anchor.unwrap_or(mesh.positions[n]),
+            });
         }
     }
     springs

@@ -129,4 +129,3 @@ pub(super) fn check_held(mesh: &Mesh, dofs: &[Dof], springs: &[Spring]) -> Resul
     }
     Ok(())
 }
-

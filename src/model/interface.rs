@@ -37,7 +37,12 @@ pub(super) struct InputTable {
 
 impl InputTable {
     /// The index of input `name` (registered on first use); `path` is the scene field.
-    pub(super) fn index(&mut self, name: &Option<String>, kind: InputKind, path: &str) -> Result<Option<usize>, SceneError> {
+    pub(super) fn index(
+        &mut self,
+        name: &Option<String>,
+        kind: InputKind,
+        path: &str,
+    ) -> Result<Option<usize>, SceneError> {
         let Some(n) = name else { return Ok(None) };
         match self.names.iter().position(|x| x == n) {
             Some(i) if self.kinds[i] == kind => Ok(Some(i)),
@@ -57,7 +62,12 @@ impl InputTable {
     }
 
     /// Indices of three optional component inputs.
-    pub(super) fn index3(&mut self, names: &Option<[Option<String>; 3]>, kind: InputKind, path: &str) -> Result<[Option<usize>; 3], SceneError> {
+    pub(super) fn index3(
+        &mut self,
+        names: &Option<[Option<String>; 3]>,
+        kind: InputKind,
+        path: &str,
+    ) -> Result<[Option<usize>; 3], SceneError> {
         let v = names.clone().unwrap_or([None, None, None]);
         Ok([self.index(&v[0], kind, path)?, self.index(&v[1], kind, path)?, self.index(&v[2], kind, path)?])
     }

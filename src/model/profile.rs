@@ -8,13 +8,24 @@ use crate::scene;
 pub enum Profile {
     Constant(f64),
     /// 0 before `t0`, `value` from `t0` on.
-    Step { t0: f64, value: f64 },
+    Step {
+        t0: f64,
+        value: f64,
+    },
     /// 0 before `t0`, linear to `value` at `t1`, held after.
-    Ramp { t0: f64, t1: f64, value: f64 },
+    Ramp {
+        t0: f64,
+        t1: f64,
+        value: f64,
+    },
     /// Piecewise linear in `[t, v]` rows (times increasing), held constant outside.
     Table(Vec<[f64; 2]>),
     /// `amplitude sin(2 pi frequency t + phase)`.
-    Sine { amplitude: f64, frequency: f64, phase: f64 },
+    Sine {
+        amplitude: f64,
+        frequency: f64,
+        phase: f64,
+    },
 }
 
 impl Profile {
