@@ -20,16 +20,18 @@
 //! serializes back to the same bytes.
 //!
 //! Work per input is capped so that legitimately long computations are not reported as hangs:
-//! scenes of more than 64 elements are only validated, communication steps are limited to 16
-//! internal steps, and the solver settings the fuzzer may set (step size, minimum step,
-//! iteration limits, load steps) are kept in ranges that bound the work of one call.
+//! scenes of more than 64 elements (up to the 4096 x 4096 meshes that validation accepts) are
+//! built under a `memory_limit` of [`LARGE_SCENE_LIMIT_MIB`] and must be refused with a memory
+//! error before anything large is allocated, communication steps are limited to 16 internal
+//! steps, and the solver settings the fuzzer may set (step size, minimum step, iteration
+//! limits, load steps) are kept in ranges that bound the work of one call.
 
 use ancf_shell::fmi_internals::ffi::*;
 use ancf_shell::fmi_internals::logger::{Cat, LOG_CATEGORIES};
 use ancf_shell::fmi_internals::types::*;
 use ancf_shell::fmi_internals::{Instance, Mode};
 use ancf_shell::scene::{MeshSpec, Scene};
-use ancf_shell::Simulation;
+use ancf_shell::{MemoryError, ModelError, Simulation};
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::ffi::{c_void, CStr, CString};
@@ -46,20 +48,49 @@ pub const MAX_NODES: usize = 512;
 /// Most layers of a scene whose model is built.
 pub const MAX_LAYERS: usize = 8;
 
-fn small_enough(s: &Scene) -> bool {
-    let elements = match &s.mesh {
-        MeshSpec::Plate(p) => p.nx.saturating_mul(p.ny),
-        MeshSpec::CylinderPanel(c) => c.nx.saturating_mul(c.ny),
-        MeshSpec::Explicit(m) => {
-            if m.nodes.len() > MAX_NODES {
-                return false;
-            }
-            m.elements.len()
-        }
+/// The `memory_limit` (MiB) that scenes too large to run are built under: below the memory
+/// estimate of any model of more than [`MAX_ELEMENTS`] elements or [`MAX_NODES`] nodes.
+pub const LARGE_SCENE_LIMIT_MIB: f64 = 0.25;
+
+/// Elements and nodes of a scene's mesh.
+fn mesh_size(s: &Scene) -> (usize, usize) {
+    match &s.mesh {
+        MeshSpec::Plate(p) => (p.nx.saturating_mul(p.ny), (p.nx + 1).saturating_mul(p.ny + 1)),
+        MeshSpec::CylinderPanel(c) => (c.nx.saturating_mul(c.ny), (c.nx + 1).saturating_mul(c.ny + 1)),
+        MeshSpec::Explicit(m) => (m.elements.len(), m.nodes.len()),
         // refused by validation (a mesh file is resolved by Scene::load only)
-        MeshSpec::File(_) => 0,
+        MeshSpec::File(_) => (0, 0),
+    }
+}
+
+fn small_enough(s: &Scene) -> bool {
+    let (elements, nodes) = mesh_size(s);
+    elements <= MAX_ELEMENTS && nodes <= MAX_NODES && s.layers.len() <= MAX_LAYERS
+}
+
+/// A scene too large to run, under a small `memory_limit`: the library, the CLI's path and the
+/// FMU's must refuse a large mesh with the memory error (naming the estimate) before building
+/// it; a scene that is only many-layered may fit and is built.
+fn large_scene(mut value: serde_json::Value) {
+    value["memory_limit"] = serde_json::json!(LARGE_SCENE_LIMIT_MIB);
+    let scene = match Scene::from_value(value.clone()) {
+        Ok(s) => s,
+        Err(e) => panic!("the scene with a memory_limit is refused: {e}"),
     };
-    elements <= MAX_ELEMENTS && s.layers.len() <= MAX_LAYERS
+    let (elements, nodes) = mesh_size(&scene);
+    let large = elements > MAX_ELEMENTS || nodes > MAX_NODES;
+    match Simulation::new(&scene) {
+        Err(ModelError::Memory(MemoryError::TooLarge { estimate, .. })) => {
+            assert!(estimate.total() > (LARGE_SCENE_LIMIT_MIB * 1048576.0) as u64, "refused within the limit")
+        }
+        Err(e) => assert!(!large, "a mesh of {elements} elements, {nodes} nodes is refused with `{e}`, not for memory"),
+        Ok(_) => assert!(!large, "a mesh of {elements} elements, {nodes} nodes fits in {LARGE_SCENE_LIMIT_MIB} MiB"),
+    }
+    if large {
+        let text = serde_json::to_string(&value).unwrap_or_default();
+        let e = ancf_shell::fmi_internals::describe(&text, std::path::Path::new(".")).err().unwrap_or_default();
+        assert!(e.contains("needs an estimated"), "the FMU's description of a large mesh gives `{e}`");
+    }
 }
 
 /// Scene target: the text up to the first NUL byte is the scene; the lines after it are
@@ -84,6 +115,7 @@ pub fn scene(data: &[u8]) {
         }
     };
     if !small_enough(&scene) {
+        large_scene(value);
         return;
     }
     // The FMU's path (packager and fmi2Instantiate): GUID, variable table, model description.
