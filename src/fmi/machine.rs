@@ -47,10 +47,33 @@ impl Mode {
     }
 }
 
-/// The FMI functions that take an `fmi2Component` (`fmi2GetTypesPlatform`, `fmi2GetVersion`
-/// and `fmi2Instantiate` have no instance and no state).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Function {
+/// Declares [`Function`] from one list of names: the enum, every function in the standard's
+/// order (`Function::ALL`, for the tests) and the exported name `fmi2<Name>`.
+macro_rules! functions {
+    ($($f:ident),* $(,)?) => {
+        /// The FMI functions that take an `fmi2Component` (`fmi2GetTypesPlatform`,
+        /// `fmi2GetVersion` and `fmi2Instantiate` have no instance and no state).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub(crate) enum Function {
+            $($f,)*
+        }
+
+        impl Function {
+            /// Every function, in the order of the standard's header.
+            #[cfg(test)]
+            pub(crate) const ALL: [Function; [$(Function::$f),*].len()] = [$(Function::$f,)*];
+
+            /// The exported name.
+            pub(crate) fn name(self) -> &'static str {
+                match self {
+                    $(Function::$f => concat!("fmi2", stringify!($f)),)*
+                }
+            }
+        }
+    };
+}
+
+functions!(
     SetDebugLogging,
     FreeInstance,
     SetupExperiment,
@@ -82,86 +105,7 @@ pub(crate) enum Function {
     GetIntegerStatus,
     GetBooleanStatus,
     GetStringStatus,
-}
-
-impl Function {
-    /// Every function, in the order of the standard's header.
-    #[cfg(test)]
-    pub(crate) const ALL: [Function; 31] = {
-        use Function::*;
-        [
-            SetDebugLogging,
-            FreeInstance,
-            SetupExperiment,
-            EnterInitializationMode,
-            ExitInitializationMode,
-            Terminate,
-            Reset,
-            GetReal,
-            GetInteger,
-            GetBoolean,
-            GetString,
-            SetReal,
-            SetInteger,
-            SetBoolean,
-            SetString,
-            GetFMUstate,
-            SetFMUstate,
-            FreeFMUstate,
-            SerializedFMUstateSize,
-            SerializeFMUstate,
-            DeSerializeFMUstate,
-            GetDirectionalDerivative,
-            SetRealInputDerivatives,
-            GetRealOutputDerivatives,
-            DoStep,
-            CancelStep,
-            GetStatus,
-            GetRealStatus,
-            GetIntegerStatus,
-            GetBooleanStatus,
-            GetStringStatus,
-        ]
-    };
-
-    /// The exported name.
-    pub(crate) fn name(self) -> &'static str {
-        use Function::*;
-        match self {
-            SetDebugLogging => "fmi2SetDebugLogging",
-            FreeInstance => "fmi2FreeInstance",
-            SetupExperiment => "fmi2SetupExperiment",
-            EnterInitializationMode => "fmi2EnterInitializationMode",
-            ExitInitializationMode => "fmi2ExitInitializationMode",
-            Terminate => "fmi2Terminate",
-            Reset => "fmi2Reset",
-            GetReal => "fmi2GetReal",
-            GetInteger => "fmi2GetInteger",
-            GetBoolean => "fmi2GetBoolean",
-            GetString => "fmi2GetString",
-            SetReal => "fmi2SetReal",
-            SetInteger => "fmi2SetInteger",
-            SetBoolean => "fmi2SetBoolean",
-            SetString => "fmi2SetString",
-            GetFMUstate => "fmi2GetFMUstate",
-            SetFMUstate => "fmi2SetFMUstate",
-            FreeFMUstate => "fmi2FreeFMUstate",
-            SerializedFMUstateSize => "fmi2SerializedFMUstateSize",
-            SerializeFMUstate => "fmi2SerializeFMUstate",
-            DeSerializeFMUstate => "fmi2DeSerializeFMUstate",
-            GetDirectionalDerivative => "fmi2GetDirectionalDerivative",
-            SetRealInputDerivatives => "fmi2SetRealInputDerivatives",
-            GetRealOutputDerivatives => "fmi2GetRealOutputDerivatives",
-            DoStep => "fmi2DoStep",
-            CancelStep => "fmi2CancelStep",
-            GetStatus => "fmi2GetStatus",
-            GetRealStatus => "fmi2GetRealStatus",
-            GetIntegerStatus => "fmi2GetIntegerStatus",
-            GetBooleanStatus => "fmi2GetBooleanStatus",
-            GetStringStatus => "fmi2GetStringStatus",
-        }
-    }
-}
+);
 
 /// The documented leniency (docs/fmi.md, "Step failure"): a discarded step leaves the instance
 /// exactly as it was at `tc`, so in Step Failed a master may set inputs and tunable parameters
