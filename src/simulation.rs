@@ -157,6 +157,28 @@ impl Simulation {
         Ok(steps)
     }
 
+    /// Solves the static problem again from the current equilibrium to the current loads,
+    /// inputs and motions (a continuation: the load path starts at the loads the current state
+    /// balances), with the increments and cut-back of `solve_static`. On error the state is that
+    /// of the last converged increment of the continuation.
+    pub fn resolve_static(
+        &mut self,
+        mut on_step: impl FnMut(&Simulation, &StaticStep),
+    ) -> Result<Vec<StaticStep>, SolveError> {
+        let (Analyses::Static(st), mut cx) = self.split() else {
+            return Err(SolveError::WrongAnalysis("resolve_static() needs a static analysis"));
+        };
+        st.start_from_current(&mut cx)?;
+        let mut steps = Vec::new();
+        loop {
+            let (Analyses::Static(st), mut cx) = self.split() else { unreachable!("checked above") };
+            let Some(step) = st.next_increment(&mut cx)? else { break };
+            on_step(self, &step);
+            steps.push(step);
+        }
+        Ok(steps)
+    }
+
     /// Output names in the scene's order.
     pub fn output_names(&self) -> Vec<String> {
         self.model.outputs.iter().map(|o| o.name.clone()).collect()
@@ -167,14 +189,31 @@ impl Simulation {
         self.state.t
     }
 
-    /// Sets input `i` (see `Model::inputs`) to `value` for the next `advance`. Before the first
-    /// step (or after `reset_inputs_hold`) the value also holds at the current time.
+    /// Sets input `i` (see `Model::inputs`) to `value` at the end of the next `advance`: the
+    /// input moves linearly to it from its value at the current time. Before the first step the
+    /// value also holds at the current time (the initial shape follows a motion input; call
+    /// [`Simulation::initialize`] again for consistent initial accelerations).
     pub fn set_input(&mut self, i: usize, value: f64) {
         self.state.inputs[i] = value;
         if self.stats.steps == 0 {
             self.state.inputs_prev[i] = value;
             self.apply_all_motions_now();
         }
+    }
+
+    /// Sets the path of input `i` over the next `advance`: linear from `start` at the current
+    /// time to `end` at its end (`start == end` holds the value). A `start` other than the
+    /// input's current value is a jump at the current time, which the prescribed coordinates of
+    /// a motion input take without a transition.
+    pub fn set_input_span(&mut self, i: usize, start: f64, end: f64) {
+        self.state.inputs_prev[i] = start;
+        self.state.inputs[i] = end;
+    }
+
+    /// The value of input `i` at the current time (where its path over the next `advance`
+    /// starts).
+    pub fn input_now(&self, i: usize) -> f64 {
+        self.state.inputs_prev[i]
     }
 
     /// Re-applies the prescribed motions at the current time with the current inputs (used

@@ -211,7 +211,16 @@ fn impossible_step_is_discarded_with_terminated() {
     let now =
         now.replacen("mode: StepFailed", "mode: StepComplete", 1).replacen("terminated: true", "terminated: false", 1);
     assert!(now == format!("{snap:?}"), "the failed step changed the state");
-    // a retry with the load back to normal, in the same instance ...
+    // FMI 2.0 allows neither a setter nor a step in Step Failed: refused, the instance is in
+    // the error state
+    let scale = vr(&i, "load_scale");
+    assert_eq!(i.set_real(&[scale], &[1.0]), fmi2Error);
+    assert!(last(&log).contains("not allowed in state Step Failed"), "{}", last(&log));
+    assert_eq!(i.mode(), Mode::Error);
+    // a master goes on from the state saved before the step, in the same instance ...
+    let saved = i.deserialize(&before).expect("saved state");
+    assert_eq!(i.restore(&saved), fmi2OK);
+    assert_eq!(i.mode(), Mode::StepComplete);
     set(&mut i, "load_scale", 1.0);
     let retry = steps(&mut i, 2, 3, 1e-3, z);
     assert_eq!(i.mode(), Mode::StepComplete);
@@ -219,7 +228,7 @@ fn impossible_step_is_discarded_with_terminated() {
     assert_eq!(term, 0);
     let snap = i.snapshot();
     let after = i.serialize(&snap);
-    // ... is bit-identical to a fresh instance restored from the state saved before the step
+    // ... bit-identically to a fresh instance restored from that state
     let (mut j, _) = failing_instance("discard-fresh");
     let saved = j.deserialize(&before).expect("saved state");
     assert_eq!(j.restore(&saved), fmi2OK);
@@ -244,6 +253,45 @@ fn static_scene_solves_at_initialization() {
     i.get_real(&[z], &mut b);
     assert_eq!(a, b);
     assert_eq!(i.time(), 0.5);
+}
+
+/// A static FMU is quasi-static: `load_scale` set in step mode is solved at the next step, from
+/// the last equilibrium, and equals a fresh static solve at that scale; back to the first scale
+/// it returns to the first solution.
+#[test]
+fn static_scene_solves_again_when_load_scale_changes() {
+    let fresh = |scale: f64| {
+        let (mut i, _) = instance("fmu/scenes/iso_plate_static.json", "static-fresh");
+        set(&mut i, "load_scale", scale);
+        init(&mut i);
+        let mut a = [0.0];
+        let z = vr(&i, "tip.z");
+        i.get_real(&[z], &mut a);
+        a[0]
+    };
+    let (mut i, _) = instance("fmu/scenes/iso_plate_static.json", "static");
+    init(&mut i);
+    let z = vr(&i, "tip.z");
+    let get = |i: &mut Instance| {
+        let mut a = [0.0];
+        assert_eq!(i.get_real(&[z], &mut a), fmi2OK);
+        a[0]
+    };
+    let full = get(&mut i);
+    let mut t = 0.0;
+    for scale in [0.5, 0.25, 1.0] {
+        set(&mut i, "load_scale", scale);
+        assert_eq!(i.do_step(t, 0.5), fmi2OK);
+        t += 0.5;
+        let now = get(&mut i);
+        let want = if scale == 1.0 { full } else { fresh(scale) };
+        assert!((now - want).abs() <= 1e-9 * want.abs(), "scale {scale}: {now} vs fresh solve {want}");
+    }
+    assert!((get(&mut i) - full).abs() < 1e-9 * full.abs());
+    // no change: the step only advances the time
+    let before = get(&mut i);
+    assert_eq!(i.do_step(t, 0.5), fmi2OK);
+    assert_eq!(get(&mut i), before);
 }
 
 /// With `jacobian: reuse` the integrator keeps a factorization across steps, which an FMU

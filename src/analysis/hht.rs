@@ -28,7 +28,6 @@ pub(crate) struct Hht {
     /// Rollback copies: the state at the start of `advance`, and before the current step.
     saved: State,
     backup: State,
-    held_inputs: Vec<f64>,
     forces: Forces,
     /// The step's iterates: coordinates, velocities, accelerations (all coordinates).
     next: Iterate,
@@ -39,6 +38,8 @@ struct Iterate {
     x1: Vec<f64>,
     v1: Vec<f64>,
     a1: Vec<f64>,
+    /// The inputs at the step's end time (moving linearly across the `advance` interval).
+    inputs1: Vec<f64>,
 }
 
 /// Newmark/HHT coefficients of one step.
@@ -90,12 +91,12 @@ impl Hht {
             hold: (0.0, 0.0),
             saved: template.try_clone()?,
             backup: template.try_clone()?,
-            held_inputs: Vec::new(),
             forces: Forces::new(ndof)?,
             next: Iterate {
                 x1: try_copy(&template.x, what)?,
                 v1: try_vec(ndof, 0.0, what)?,
                 a1: try_vec(ndof, 0.0, what)?,
+                inputs1: try_copy(&template.inputs, what)?,
             },
         })
     }
@@ -200,18 +201,21 @@ impl Hht {
         }
     }
 
-    /// The predictor: a1 = a, prescribed coordinates from their motion (inputs moving
-    /// linearly across the `advance` interval) and the accelerations that reach them.
+    /// The predictor: a1 = a, the inputs at the step's end (every input moves linearly from
+    /// `inputs_prev` to `inputs` across the `advance` interval), prescribed coordinates from
+    /// their motion and the accelerations that reach them.
     fn predict(&mut self, problem: &Problem, s: &State, c: &Coefficients) {
         let n = &mut self.next;
         n.a1.copy_from_slice(&s.a);
         n.x1.copy_from_slice(&s.x);
+        let (ta, span) = self.hold;
+        let f = if span > 0.0 { ((c.t1 - ta) / span).clamp(0.0, 1.0) } else { 1.0 };
+        for ((u1, a), b) in n.inputs1.iter_mut().zip(&s.inputs_prev).zip(&s.inputs) {
+            // exactly the end value at the end (no rounding of a + 1 (b - a))
+            *u1 = if f == 1.0 { *b } else { a + f * (b - a) };
+        }
         if problem.has_motions() {
-            let (ta, span) = self.hold;
-            let f = if span > 0.0 { ((c.t1 - ta) / span).clamp(0.0, 1.0) } else { 1.0 };
-            self.held_inputs.clear();
-            self.held_inputs.extend(s.inputs_prev.iter().zip(&s.inputs).map(|(a, b)| a + f * (b - a)));
-            problem.apply_motions(c.t1, &self.held_inputs, &mut n.x1);
+            problem.apply_motions(c.t1, &n.inputs1, &mut n.x1);
         }
         let (h, beta) = (c.h, c.beta);
         for (g, dof) in problem.dofs().iter().enumerate() {
@@ -306,7 +310,7 @@ impl NewtonSystem for StepSystem<'_, '_> {
         let tangent = matrix.then(|| c.tangent());
         let f = &mut *self.forces;
         s.strain_energy = self.problem.internal((&n.x1, &n.v1), tangent, &mut s.eas, &mut f.fi)?;
-        let at = LoadPoint { t: c.t1, x: &n.x1, inputs: &s.inputs, load_factor: 1.0 };
+        let at = LoadPoint { t: c.t1, x: &n.x1, inputs: &n.inputs1, load_factor: 1.0 };
         self.problem.external(&at, tangent, &mut f.fe)?;
         self.problem.mass_times(&n.a1, &mut f.ma);
         let mut rn = 0.0f64;

@@ -35,9 +35,8 @@ pub struct State {
     /// Values of the model's inputs (FMU inputs), in `Model::inputs` order: the values the
     /// next `advance` moves to.
     pub inputs: Vec<f64>,
-    /// Input values in effect at the current time `t`. Forces and moments take the new values
-    /// for the whole next `advance` (zero-order hold); prescribed-motion inputs move linearly
-    /// from these to `inputs` across it.
+    /// Input values in effect at the current time `t`. Every input moves linearly from these to
+    /// `inputs` across the next `advance` (equal values hold it); after it they are equal.
     pub inputs_prev: Vec<f64>,
     /// The internal step the controller will try next (s).
     pub h_next: f64,

@@ -1,6 +1,11 @@
 //! Static nonlinear solve: Newton with the exact tangent on `f_int(x) = lambda f_ext(x)`,
 //! load factor lambda stepped from 0 to 1 in the scene's increments, halved on failure and
 //! grown back after successes. Prescribed motions follow x = X + lambda (motion(0) - X).
+//!
+//! A continuation (`start_from_current`) goes from an equilibrium to new loads or motions: the
+//! applied force is `(1 - lambda) f_0 + lambda f_ext(x)`, where `f_0` is the internal force of
+//! the starting state (the loads it balances), and prescribed coordinates move from their
+//! current values to the new ones; lambda is stepped from 0 to 1 as above.
 
 use super::newton::{NewtonSettings, NewtonSystem};
 use super::{AttemptError, Context, Forces, SolveError, State};
@@ -25,6 +30,11 @@ pub(crate) struct Statics {
     /// The reference coordinates, and the prescribed ones at full load.
     reference: Vec<f64>,
     target: Vec<f64>,
+    /// Where the load path starts: the coordinates (the reference, or the state a continuation
+    /// starts from) and, for a continuation, the internal force there (N).
+    start_x: Vec<f64>,
+    start_force: Vec<f64>,
+    continuation: bool,
     zero_v: Vec<f64>,
     /// Size of the model (m): the scale of round-off and of divergence of corrections.
     length: f64,
@@ -42,6 +52,9 @@ impl Statics {
             settings,
             forces: Forces::new(ndof)?,
             target: try_copy(&reference, "load stepping vectors")?,
+            start_x: try_copy(&reference, "load stepping vectors")?,
+            start_force: try_vec(ndof, 0.0, "load stepping vectors")?,
+            continuation: false,
             reference,
             zero_v: try_vec(ndof, 0.0, "load stepping vectors")?,
             length: model.mesh.extent().max(1e-300),
@@ -69,9 +82,27 @@ impl Statics {
 
     /// Starts the load path at lambda = 0 from the current coordinates.
     pub fn start(&mut self, state: &mut State) {
+        self.start_x.copy_from_slice(&self.reference);
+        self.continuation = false;
         self.lambda = 0.0;
         self.increment = self.nominal_increment();
         state.t = 0.0;
+    }
+
+    /// Starts a continuation from the current state (an equilibrium of the previous loads and
+    /// motions) to the current loads, inputs and motions.
+    pub fn start_from_current(&mut self, cx: &mut Context) -> Result<(), SolveError> {
+        let s = &mut *cx.state;
+        s.v.fill(0.0);
+        cx.problem.internal((&s.x, &self.zero_v), None, &mut s.eas, &mut self.start_force).map_err(|e| {
+            SolveError::StaticFailed { load_factor: 0.0, reason: format!("forces of the starting state: {e}") }
+        })?;
+        self.start_x.copy_from_slice(&s.x);
+        self.continuation = true;
+        self.lambda = 0.0;
+        self.increment = self.nominal_increment();
+        s.t = 0.0;
+        Ok(())
     }
 
     /// The next converged increment (None when the full load is reached), cutting back on
@@ -113,7 +144,7 @@ impl Statics {
         cx.problem.apply_motions(0.0, &cx.state.inputs, &mut self.target);
         for (g, dof) in cx.problem.dofs().iter().enumerate() {
             if let Dof::Prescribed(_) = dof {
-                cx.state.x[g] = self.reference[g] + lambda * (self.target[g] - self.reference[g]);
+                cx.state.x[g] = self.start_x[g] + lambda * (self.target[g] - self.start_x[g]);
             }
         }
         cx.state.v.fill(0.0);
@@ -128,6 +159,7 @@ impl Statics {
             state: cx.state,
             forces: &mut self.forces,
             zero_v: &self.zero_v,
+            start_force: self.continuation.then_some(&self.start_force[..]),
             lambda,
             tolerance: self.settings.tolerance,
             length: self.length,
@@ -146,6 +178,8 @@ struct IncrementSystem<'s, 'p> {
     state: &'s mut State,
     forces: &'s mut Forces,
     zero_v: &'s [f64],
+    /// The force the path starts from, held with weight 1 - lambda (continuations only).
+    start_force: Option<&'s [f64]>,
     lambda: f64,
     tolerance: f64,
     length: f64,
@@ -167,6 +201,11 @@ impl NewtonSystem for IncrementSystem<'_, '_> {
         let at = LoadPoint { t: 0.0, x: &s.x, inputs: &s.inputs, load_factor: self.lambda };
         self.problem.external(&at, tangent, &mut f.fe)?;
         let mut rn = 0.0f64;
+        if let Some(f0) = self.start_force {
+            for &g in self.problem.free() {
+                f.fe[g] += (1.0 - self.lambda) * f0[g];
+            }
+        }
         for (i, &g) in self.problem.free().iter().enumerate() {
             let r = f.fi[g] - f.fe[g];
             rhs[i] = -r;

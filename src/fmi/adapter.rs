@@ -11,8 +11,13 @@
 //!   steps of the scene's `dt`, cut-back on Newton failure, rollback on error). When a step
 //!   cannot be completed the state stays at `tc`, the call returns `fmi2Discard`, and
 //!   `fmi2Terminated` is true with `fmi2LastSuccessfulTime = tc`.
-//! - Static scenes: solved at `fmi2ExitInitializationMode`; outputs are constant and
-//!   `fmi2DoStep` only advances the time.
+//! - Inputs: the value set before `fmi2DoStep(tc, h)` is the value at `tc`. Loads hold it over
+//!   the step, or follow `u + u' (t - tc)` with a derivative from `fmi2SetRealInputDerivatives`;
+//!   motions move continuously from where they are at `tc` to `u + u' h`, with the derivative
+//!   given or else the slope from the previous communication point (see `step_inputs`).
+//! - Static scenes: solved at `fmi2ExitInitializationMode`; a `fmi2DoStep` after a change of an
+//!   input or of `load_scale` solves again from the last equilibrium (quasi-static), else it
+//!   only advances the time.
 
 use super::logger::{Cat, Logger};
 use super::machine::Mode;
@@ -38,6 +43,12 @@ pub struct Run {
     pub static_time: f64,
     pub last_successful_time: f64,
     pub terminated: bool,
+    /// First time derivatives of the inputs for the coming step (input unit per s), from
+    /// `fmi2SetRealInputDerivatives`; every completed step clears them.
+    pub input_derivatives: Vec<Option<f64>>,
+    /// The communication point and the input values of the last completed step (the slope of
+    /// a motion input without a derivative is taken from them).
+    pub last_inputs: Option<(f64, Vec<f64>)>,
     /// (parameters, inputs) the simulation was prepared with (built and initialized, or
     /// statically solved); None when there is no simulation.
     pub prepared: Option<(Vec<f64>, Vec<f64>)>,
@@ -55,6 +66,8 @@ impl Run {
             static_time: 0.0,
             last_successful_time: 0.0,
             terminated: false,
+            input_derivatives: vec![None; t.inputs.len()],
+            last_inputs: None,
             prepared: None,
         }
     }
@@ -178,8 +191,7 @@ fn scaled_loads(base: &[Load], s: f64) -> Vec<Load> {
     v
 }
 
-/// Force and moment inputs hold over a step (they are loads); motion inputs are the values to
-/// reach at its end.
+/// Force and moment inputs are loads (held over a step); the others drive prescribed motions.
 fn is_load(kinds: &[InputKind], i: usize) -> bool {
     matches!(kinds[i], InputKind::Force | InputKind::Moment)
 }
@@ -427,7 +439,7 @@ impl Adapter {
             }
             Role::Param(k) => {
                 let tunable = var.variability == Variability::Tunable;
-                let running = matches!(mode, Mode::StepComplete | Mode::StepFailed);
+                let running = mode == Mode::StepComplete;
                 if !(matches!(mode, Mode::Instantiated | Mode::InitializationMode) || (running && tunable)) {
                     return Err(Error(format!(
                         "{func}: parameter {} (vr {}) is fixed: it can only be set before fmi2ExitInitializationMode",
@@ -442,9 +454,12 @@ impl Adapter {
                     if let Some(sim) = self.sim.as_mut() {
                         sim.model.loads = scaled_loads(&self.base_loads, v);
                     }
-                    // the running simulation now belongs to these values
-                    if let Some(p) = self.run.prepared.as_mut() {
-                        p.0[k] = v;
+                    // a dynamic simulation now belongs to these values; a static one is solved
+                    // again for them at the next step
+                    if !self.table.is_static {
+                        if let Some(p) = self.run.prepared.as_mut() {
+                            p.0[k] = v;
+                        }
                     }
                 }
                 Ok(())
@@ -452,23 +467,49 @@ impl Adapter {
         }
     }
 
-    // ---------------------------------------------------------------- stepping
-
-    /// A retry after a discarded step: `fmi2Terminated` is false again.
-    pub(crate) fn retry(&mut self) {
-        self.run.terminated = false;
+    /// Stores the derivative of `order` of input variable `idx` for the coming step: order 1
+    /// is used, higher orders are accepted and ignored (Ok with the warning to log).
+    pub(crate) fn set_input_derivative(
+        &mut self,
+        func: &str,
+        idx: usize,
+        order: i32,
+        v: f64,
+    ) -> Result<Option<String>, Fault> {
+        let var = &self.table.vars[idx];
+        let Role::Input(k) = var.role else {
+            return Err(Error(format!("{func}: {} (vr {}) is not an input", var.name, var.vr)));
+        };
+        if order < 1 {
+            return Err(Error(format!("{func}: order {order} for {} must be >= 1", var.name)));
+        }
+        if !v.is_finite() {
+            return Err(Discard(format!("{func}: derivative {v} for {} rejected: it must be finite", var.name)));
+        }
+        if order > 1 {
+            return Ok(Some(format!(
+                "{func}: the derivative of order {order} of {} is ignored (inputs are interpolated to first order)",
+                var.name
+            )));
+        }
+        self.run.input_derivatives[k] = Some(v);
+        Ok(None)
     }
+
+    // ---------------------------------------------------------------- stepping
 
     /// `fmi2DoStep(tc, h)`: Error for a step that cannot be taken, Discard (state rolled back to
     /// `tc`, `fmi2Terminated` true) for one that could not be completed.
     pub(crate) fn do_step(&mut self, tc: f64, h: f64, log: &Logger) -> Result<(), Fault> {
         let target = self.step_target(tc, h).map_err(Error)?;
         if self.table.is_static {
+            self.quasi_static_step(tc, target, log)?;
             self.run.static_time = target;
             self.run.last_successful_time = target;
+            self.step_completed(tc);
             return Ok(());
         }
-        self.apply_step_inputs().map_err(Error)?;
+        self.apply_step_inputs(tc, h).map_err(Error)?;
         let Some(sim) = self.sim.as_mut() else { unreachable!("apply_step_inputs checked the simulation") };
         let (before, stats_before) = self.step_backup.get_or_insert_with(Default::default);
         before.clone_from(&sim.state);
@@ -497,6 +538,7 @@ impl Adapter {
                     log.log(fmi2OK, Cat::Solver, &msg);
                 }
                 self.run.last_successful_time = target;
+                self.step_completed(tc);
                 Ok(())
             }
             Err(why) => {
@@ -535,38 +577,99 @@ impl Adapter {
         Ok(target)
     }
 
-    /// Hands the inputs to the simulation for the coming step. Force and moment inputs hold
-    /// over the step; set before the first step they also hold at the start time (the initial
-    /// state is recomputed with them). Motion inputs are the values to reach at the end of the
-    /// step (the core moves linearly from the value at tc); their value at the start time is
-    /// the one set before fmi2ExitInitializationMode.
-    fn apply_step_inputs(&mut self) -> Result<(), String> {
+    /// Hands the inputs to the simulation for the step from `tc` to `tc + h`. The value set is
+    /// the input's value at `tc`; `s` is its slope, the derivative set for this step or, for a
+    /// motion without one, the slope from the previous communication point (0 before the second
+    /// step). Loads follow `u + s (t - tc)` (without a derivative they hold `u`). Motions move
+    /// linearly from where they are at `tc` to `u + s h`, so a prescribed coordinate never jumps
+    /// and follows a ramp exactly (from the second step on, or from the first with a derivative);
+    /// a smooth input is followed to O(h^2). Inputs set between initialization and the first
+    /// step also hold at the start time (the initial state is recomputed with them).
+    fn apply_step_inputs(&mut self, tc: f64, h: f64) -> Result<(), String> {
         let Some(sim) = self.sim.as_mut() else {
             return Err("fmi2DoStep: no simulation (internal)".into());
         };
-        let inputs = &self.run.inputs;
+        let run = &mut self.run;
         let first = sim.stats.steps == 0;
-        let initial_inputs_changed =
-            first
-                && self.run.prepared.as_ref().is_some_and(|p| {
-                    (0..inputs.len()).any(|i| is_load(&sim.model.input_kinds, i) && p.1[i] != inputs[i])
-                });
-        for (i, &v) in inputs.iter().enumerate() {
-            if is_load(&sim.model.input_kinds, i) {
+        if first && run.prepared.as_ref().is_some_and(|p| p.1 != run.inputs) {
+            for (i, &v) in run.inputs.iter().enumerate() {
                 sim.set_input(i, v);
-            } else {
-                sim.state.inputs[i] = v;
+            }
+            sim.initialize().map_err(|e| format!("fmi2DoStep: the initial state with the new inputs failed: {e}"))?;
+            if let Some(p) = run.prepared.as_mut() {
+                p.1.clone_from(&run.inputs);
             }
         }
-        if initial_inputs_changed {
-            // inputs set between initialization and the first step hold from the start time
-            sim.initialize().map_err(|e| format!("fmi2DoStep: the initial state with the new inputs failed: {e}"))?;
-            let inputs = self.run.inputs.clone();
-            if let Some(p) = self.run.prepared.as_mut() {
-                p.1 = inputs;
-            }
+        for (i, &u) in run.inputs.iter().enumerate() {
+            let load = is_load(&sim.model.input_kinds, i);
+            let extrapolated = || match &run.last_inputs {
+                Some((tp, up)) if tc > *tp => (u - up[i]) / (tc - tp),
+                _ => 0.0,
+            };
+            let slope = match run.input_derivatives[i] {
+                Some(d) => d,
+                None if load => 0.0,
+                None => extrapolated(),
+            };
+            let start = if load { u } else { sim.input_now(i) };
+            sim.set_input_span(i, start, u + slope * h);
         }
         Ok(())
+    }
+
+    /// The bookkeeping of a completed step from `tc`: its inputs are the previous communication
+    /// point's, and the derivatives are used up.
+    fn step_completed(&mut self, tc: f64) {
+        let run = &mut self.run;
+        match &mut run.last_inputs {
+            Some((t, v)) => {
+                *t = tc;
+                v.clone_from(&run.inputs);
+            }
+            None => run.last_inputs = Some((tc, run.inputs.clone())),
+        }
+        run.input_derivatives.iter_mut().for_each(|d| *d = None);
+    }
+
+    /// A static scene's step: when an input or `load_scale` changed since the last solve, the
+    /// equilibrium is solved again from the last one (a continuation, with the scene's load
+    /// increments and cut-back). A failed solve leaves everything as it was and is a Discard.
+    fn quasi_static_step(&mut self, tc: f64, target: f64, log: &Logger) -> Result<(), Fault> {
+        let Some(sim) = self.sim.as_mut() else {
+            return Err(Error("fmi2DoStep: no simulation (internal)".into()));
+        };
+        let unchanged = self.run.prepared.as_ref().is_some_and(|(p, i)| *p == self.run.params && *i == self.run.inputs);
+        if unchanged {
+            return Ok(());
+        }
+        let (before, stats_before) = self.step_backup.get_or_insert_with(Default::default);
+        before.clone_from(&sim.state);
+        stats_before.clone_from(&sim.stats);
+        for (i, &u) in self.run.inputs.iter().enumerate() {
+            sim.set_input_span(i, u, u);
+        }
+        let solved =
+            sim.resolve_static(|_, _| {}).map_err(|e| format!("{e}")).and_then(|steps| match sim.nonfinite_output() {
+                None => Ok(steps.len()),
+                Some(k) => Err(format!("output {} became non-finite", self.table.vars[self.table.outputs[k]].name)),
+            });
+        match solved {
+            Ok(n) => {
+                log.log(fmi2OK, Cat::Solver, &format!("static solution for the new inputs in {n} load increments"));
+                self.run.prepared = Some((self.run.params.clone(), self.run.inputs.clone()));
+                Ok(())
+            }
+            Err(why) => {
+                sim.state.clone_from(before);
+                sim.stats.clone_from(stats_before);
+                sim.forget_factorization();
+                self.run.last_successful_time = tc;
+                self.run.terminated = true;
+                Err(Discard(format!(
+                    "fmi2DoStep: the static solution for the new inputs or load_scale at t = {target} failed: {why}; the state stays that of t = {tc} (fmi2LastSuccessfulTime), fmi2Terminated = true"
+                )))
+            }
+        }
     }
 
     // ---------------------------------------------------------------- FMU state glue

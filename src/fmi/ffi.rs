@@ -655,12 +655,13 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     order: *const fmi2Integer,
     value: *const fmi2Real,
 ) -> fmi2Status {
-    let _ = (vr, order, value);
-    with(c, "fmi2SetRealInputDerivatives", |i| {
-        if nvr == 0 {
-            return fmi2OK;
-        }
-        i.unsupported(Function::SetRealInputDerivatives)
+    let f = Function::SetRealInputDerivatives;
+    with(c, f.name(), |i| {
+        let Some(vrs) = slice(vr, nvr) else { return i.null_arg(f, "vr") };
+        let Some(orders) = slice(order, nvr) else { return i.null_arg(f, "order") };
+        let Some(vals) = slice(value, nvr) else { return i.null_arg(f, "value") };
+        i.trace(|| format!("fmi2SetRealInputDerivatives(vr={vrs:?}, order={orders:?}, value={vals:?})"));
+        i.set_real_input_derivatives(vrs, orders, vals)
     })
 }
 

@@ -287,6 +287,35 @@ impl Instance {
         self.set_any(Function::SetInteger, VarType::Integer, vrs, &|i| values[i] as f64)
     }
 
+    /// `fmi2SetRealInputDerivatives`: first derivatives of inputs for the coming step (higher
+    /// orders are ignored with `fmi2Warning`).
+    pub fn set_real_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &[f64]) -> fmi2Status {
+        let f = Function::SetRealInputDerivatives;
+        if vrs.is_empty() {
+            return fmi2OK;
+        }
+        if let Err(s) = self.enter(f) {
+            return s;
+        }
+        let mut worst = fmi2OK;
+        for (k, &vr) in vrs.iter().enumerate() {
+            let idx = match self.model.var_of(f.name(), vr, VarType::Real) {
+                Ok(x) => x,
+                Err(e) => return self.error(&e),
+            };
+            match self.model.set_input_derivative(f.name(), idx, orders[k], values[k]) {
+                Ok(None) => {}
+                Ok(Some(w)) => {
+                    self.log.log(fmi2Warning, Cat::Warning, &w);
+                    worst = worst.max(fmi2Warning);
+                }
+                Err(Fault::Error(e)) => return self.error(&e),
+                Err(Fault::Discard(e)) => worst = worst.max(self.discard(&e)),
+            }
+        }
+        worst
+    }
+
     /// `fmi2Get/SetBoolean` and `fmi2Get/SetString`: this FMU has no such variables.
     pub(crate) fn no_such_type(&mut self, f: Function, vrs: &[u32]) -> fmi2Status {
         if vrs.is_empty() {
@@ -312,20 +341,6 @@ impl Instance {
     pub fn do_step(&mut self, tc: f64, h: f64) -> fmi2Status {
         if let Err(s) = self.enter(Function::DoStep) {
             return s;
-        }
-        if self.mode() == Mode::StepFailed {
-            // A discarded step left the instance exactly as it was at `tc` (state, EAS
-            // parameters, time), so a retry with a shorter step is well defined (FMI 3 allows it
-            // after a discard; FMI 2.0 would ask for fmi2SetFMUstate first, which also works).
-            self.log.log(
-                fmi2OK,
-                Cat::Events,
-                &format!(
-                    "fmi2DoStep: retry from t = {tc} after a discarded step (the state is the one before that step)"
-                ),
-            );
-            self.machine.on(Event::Retry);
-            self.model.retry();
         }
         match self.model.do_step(tc, h, &self.log) {
             Ok(()) => fmi2OK,

@@ -107,22 +107,15 @@ functions!(
     GetStringStatus,
 );
 
-/// The documented leniency (docs/fmi.md, "Step failure"): a discarded step leaves the instance
-/// exactly as it was at `tc`, so in Step Failed a master may set inputs and tunable parameters
-/// and call `fmi2DoStep` again (the FMI 3 meaning of a discard). Strict FMI 2.0 allows neither
-/// in Step Failed: with `false` the table below says so.
-const RETRY_IN_STEP_FAILED: bool = true;
-
 const ALL: &[Mode] = &Mode::ALL;
-const STEP: &[Mode] = if RETRY_IN_STEP_FAILED { &[StepComplete, StepFailed] } else { &[StepComplete] };
+/// After a discarded step (Step Failed) FMI 2.0 allows only getters, status functions, the FMU
+/// state functions, `fmi2Terminate`, `fmi2Reset` and `fmi2FreeInstance`: neither setters nor
+/// `fmi2DoStep` (a master goes on by `fmi2SetFMUstate` to a saved state).
+const STEP: &[Mode] = &[StepComplete];
 /// Inputs and parameters may also be set in Instantiated, before `fmi2SetupExperiment`: not in
 /// the standard's table for inputs, but fmpy does it (harmless). Which parameters may be set
 /// after initialization (the tunable ones) is the variable table's business.
-const SET: &[Mode] = if RETRY_IN_STEP_FAILED {
-    &[Instantiated, InitializationMode, StepComplete, StepFailed]
-} else {
-    &[Instantiated, InitializationMode, StepComplete]
-};
+const SET: &[Mode] = &[Instantiated, InitializationMode, StepComplete];
 /// Values stay readable after a failed step, after termination and, for debugging, in the
 /// error state.
 const GET: &[Mode] = &[InitializationMode, StepComplete, StepFailed, Terminated, Error];
@@ -145,9 +138,10 @@ pub(crate) fn allowed(f: Function) -> &'static [Mode] {
             ALL
         }
         DoStep => STEP,
+        SetRealInputDerivatives => SET,
         GetStatus | GetRealStatus | GetIntegerStatus | GetBooleanStatus | GetStringStatus => STATUS,
         // not provided (see `unsupported`): refused in every state
-        GetDirectionalDerivative | SetRealInputDerivatives | GetRealOutputDerivatives | CancelStep => &[],
+        GetDirectionalDerivative | GetRealOutputDerivatives | CancelStep => &[],
     }
 }
 
@@ -157,7 +151,6 @@ pub(crate) fn unsupported(f: Function) -> Option<&'static str> {
     use Function::*;
     match f {
         GetDirectionalDerivative => Some("providesDirectionalDerivative = false"),
-        SetRealInputDerivatives => Some("canInterpolateInputs = false"),
         GetRealOutputDerivatives => Some("maxOutputDerivativeOrder = 0"),
         CancelStep => Some("fmi2DoStep runs synchronously: there is no step in progress"),
         _ => None,
@@ -171,8 +164,6 @@ pub(crate) enum Event {
     EnterInitialization,
     /// `fmi2ExitInitializationMode` succeeded (the simulation is prepared).
     ExitInitialization,
-    /// `fmi2DoStep` in Step Failed: a retry from the state before the discarded step.
-    Retry,
     /// `fmi2DoStep` could not complete the step (it returns `fmi2Discard`).
     StepDiscarded,
     /// `fmi2Terminate` succeeded.
@@ -194,7 +185,6 @@ fn next(from: Mode, e: Event) -> Mode {
         (_, Event::Restore(m)) => m,
         (Instantiated, Event::EnterInitialization) => InitializationMode,
         (InitializationMode, Event::ExitInitialization) => StepComplete,
-        (StepFailed, Event::Retry) => StepComplete,
         (StepComplete, Event::StepDiscarded) => StepFailed,
         (StepComplete | StepFailed | Terminated, Event::Terminate) => Terminated,
         (m, e) => {
@@ -302,7 +292,7 @@ mod tests {
         let m = Machine { mode: Terminated };
         assert_eq!(
             m.check(Function::DoStep).unwrap_err(),
-            "fmi2DoStep: not allowed in state Terminated (allowed in: Step Complete, Step Failed)"
+            "fmi2DoStep: not allowed in state Terminated (allowed in: Step Complete)"
         );
         assert!(m.check(Function::GetReal).is_ok());
         for (k, mode) in Mode::ALL.into_iter().enumerate() {
@@ -318,7 +308,6 @@ mod tests {
             (Event::EnterInitialization, InitializationMode),
             (Event::ExitInitialization, StepComplete),
             (Event::StepDiscarded, StepFailed),
-            (Event::Retry, StepComplete),
             (Event::Terminate, Terminated),
             (Event::Terminate, Terminated),
             (Event::Fail, Error),

@@ -17,7 +17,7 @@ use super::machine::Mode;
 use crate::simulation::State;
 
 pub const MAGIC: &[u8; 12] = b"ANCFSHELLFMU";
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// The largest step or iteration count a state may hold.
 const MAX_COUNT: u64 = 1 << 53;
 
@@ -132,6 +132,18 @@ fn put_run(w: &mut W, r: &Run) {
         }
         None => w.u8(0),
     }
+    w.u64(r.input_derivatives.len() as u64);
+    for &d in &r.input_derivatives {
+        w.opt(d);
+    }
+    match &r.last_inputs {
+        Some((t, v)) => {
+            w.u8(1);
+            w.f64(*t);
+            w.vec(v);
+        }
+        None => w.u8(0),
+    }
 }
 
 fn put_sim(w: &mut W, ss: &SimSnapshot) {
@@ -183,6 +195,11 @@ fn get_run(r: &mut Rd) -> Result<Run, String> {
         last_successful_time: r.f64()?,
         terminated: r.bool()?,
         prepared: if r.bool()? { Some((r.vec()?, r.vec()?)) } else { None },
+        input_derivatives: {
+            let n = r.len(1)?;
+            (0..n).map(|_| r.opt()).collect::<Result<_, _>>()?
+        },
+        last_inputs: if r.bool()? { Some((r.f64()?, r.vec()?)) } else { None },
     })
 }
 
@@ -230,13 +247,19 @@ fn check_run(run: &Run) -> Result<(), String> {
         && run.stop_time.is_none_or(f64::is_finite)
         && finite(&run.params)
         && finite(&run.inputs)
-        && run.prepared.as_ref().is_none_or(|(p, i)| finite(p) && finite(i));
+        && run.prepared.as_ref().is_none_or(|(p, i)| finite(p) && finite(i))
+        && run.input_derivatives.iter().all(|d| d.is_none_or(f64::is_finite))
+        && run.last_inputs.as_ref().is_none_or(|(t, v)| t.is_finite() && finite(v));
     if !all_finite {
         return Err("corrupted state: non-finite time, parameter or input".into());
     }
     // the preparation record holds the values the simulation was built with: as many as there are
     if run.prepared.as_ref().is_some_and(|(p, i)| p.len() != run.params.len() || i.len() != run.inputs.len()) {
         return Err("corrupted state: the preparation record has another number of parameters or inputs".into());
+    }
+    let n = run.inputs.len();
+    if run.input_derivatives.len() != n || run.last_inputs.as_ref().is_some_and(|(_, v)| v.len() != n) {
+        return Err("corrupted state: input derivatives or previous inputs of another number of inputs".into());
     }
     Ok(())
 }

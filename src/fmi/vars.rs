@@ -510,23 +510,41 @@ fn chosen(scene: &Scene, all: Vec<Candidate>) -> Result<Vec<Candidate>, TableErr
 
 fn input_description(kind: InputKind) -> &'static str {
     match kind {
-        InputKind::Force => "force added to a nodal load (zero-order hold over each step)",
-        InputKind::Moment => "moment added to a nodal couple (zero-order hold over each step)",
-        InputKind::Translation => "translation added to a prescribed motion (linear over each step)",
-        InputKind::Angle => "angle added to a prescribed rotation (linear over each step)",
+        InputKind::Force => {
+            "force added to a nodal load (its value at the step's start, held or following the derivative)"
+        }
+        InputKind::Moment => {
+            "moment added to a nodal couple (its value at the step's start, held or following the derivative)"
+        }
+        InputKind::Translation => "translation added to a prescribed motion (continuous, extrapolated over each step)",
+        InputKind::Angle => "angle added to a prescribed rotation (continuous, extrapolated over each step)",
     }
 }
 
-/// "quantity of node set S, component" for output `i` of the scene.
+/// What an output quantity is, in words (the unit is the variable's `unit`).
+fn quantity_words(q: Quantity) -> &'static str {
+    match q {
+        Quantity::Position => "position",
+        Quantity::Displacement => "displacement from the reference position",
+        Quantity::Velocity => "velocity",
+        Quantity::Gradient => "transverse gradient D (thickness direction)",
+        Quantity::ReactionForce => "reaction force",
+        Quantity::ReactionMoment => "reaction moment about the centre",
+        Quantity::KineticEnergy => "kinetic energy of the whole model",
+        Quantity::StrainEnergy => "strain energy of the whole model",
+    }
+}
+
+/// "quantity of node set S, component c" for output `i` of the scene.
 fn output_description(scene: &Scene, i: usize, q: Quantity) -> String {
-    let q = format!("{q:?}").to_lowercase();
+    let q = quantity_words(q);
     let spec = scene.outputs.get(i);
     let of = match spec {
         Some(s) if s.set.is_some() => format!(" of node set {}", s.set.as_deref().unwrap_or("")),
         Some(s) if s.constraint.is_some() => format!(" of constraint {}", s.constraint.as_deref().unwrap_or("")),
         _ => String::new(),
     };
-    let comp = spec.and_then(|s| s.component.as_deref()).map(|c| format!(", {c}")).unwrap_or_default();
+    let comp = spec.and_then(|s| s.component.as_deref()).map(|c| format!(", component {c}")).unwrap_or_default();
     format!("{q}{of}{comp}")
 }
 

@@ -1,6 +1,6 @@
 """System-level co-simulation with a Python master built on fmpy.
 
-1. Shell + mass-spring: the shell FMU (force input at the corner node, corner position and
+Shell + mass-spring: the shell FMU (force input at the corner node, corner position and
    velocity out) is coupled to a point mass m on a spring k (all three axes) attached at that
    node. The master solves the interface force of each communication step implicitly: it saves
    the FMU state, and iterates (chord Newton, Jacobian by finite differences) on
@@ -8,9 +8,7 @@
    shrinks (the FMU's internal step set equal to H through the parameter analysis.dt) the result
    converges to the same system modelled monolithically in one scene (point mass + spring),
    run by the CLI with a fine step.
-2. Clamp motion: the clamp is moved by an FMU input; the reaction force equals the same motion
-   prescribed inside a scene (to round-off when H equals the internal step, converging at second
-   order when the input is interpolated over longer steps)."""
+(The clamp moved by an FMU input against the same motion prescribed in a scene: test_input_timing.py.)"""
 import math
 
 import numpy as np
@@ -84,43 +82,3 @@ def test_shell_mass_spring_converges_to_monolithic(fmu, tmp_path):
     assert min(orders) > 0.8
     assert errs[-1] < 0.02 * scale
 
-
-def clamp_run(path, H, dt, out="clamp.Fz"):
-    s = Slave(path, name=f"clamp_{H}")
-    s.init(**{"analysis.dt": dt})
-    n = int(round(0.05 / H))
-    f = []
-    for k in range(n):
-        t1 = (k + 1) * H
-        # motion inputs: the value set before fmi2DoStep is reached at the end of the step
-        s.set(clamp_z=0.01 * math.sin(2.0 * math.pi * 5.0 * t1))
-        s.step(H, k)
-        f.append(s.get(out)[0])
-    s.free()
-    return np.array(f)
-
-
-def test_clamp_motion_input_matches_prescribed_motion(fmu, tmp_path):
-    names, t, v = cli_run("clamp_profile", tmp_path, "analysis.dynamic.t_end=0.05")
-    ref = v[:, names.index("clamp.Fz")]
-    f1 = clamp_run(fmu("clamp_input"), 1e-3, 1e-3)
-    d = np.max(np.abs(f1 - ref))
-    print(f"clamp input, H = dt: max |F - F_scene| = {d:.3e} N (|F| max {np.max(np.abs(ref)):.3f} N)")
-    assert d < 1e-9 * np.max(np.abs(ref))
-    names, t, v = cli_run("clamp_profile", tmp_path, "analysis.dynamic.t_end=0.05", "analysis.dynamic.dt=2.5e-4",
-                          "analysis.dynamic.output_interval=1e-3")
-    # Over longer steps the input is interpolated linearly: the prescribed motion then has kinks,
-    # which the reaction force (an acceleration quantity) shows as spikes; the displacement
-    # response converges at second order.
-    ref = v[:, names.index("tip.z")]
-    errs = []
-    for H in [4e-3, 2e-3, 1e-3]:
-        f = clamp_run(fmu("clamp_input"), H, 2.5e-4, out="tip.z")
-        every = int(round(H / 1e-3))
-        tt = (np.arange(len(f)) + 1) * H
-        late = tt >= 0.02 - 1e-12  # after the start-up transient
-        errs.append(np.max(np.abs(f - ref[every - 1::every][: len(f)])[late]))
-    orders = [math.log2(errs[i] / errs[i + 1]) for i in range(2)]
-    print("clamp input interpolated over H = 4, 2, 1 ms (dt 0.25 ms): tip z errors", ", ".join(f"{e:.3e}" for e in errs),
-          "m; orders", ", ".join(f"{o:.2f}" for o in orders))
-    assert errs[0] > errs[1] > errs[2] and min(orders) > 1.5

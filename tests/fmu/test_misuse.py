@@ -147,10 +147,12 @@ def test_corrupted_and_truncated_state(fmu):
 
 def test_step_that_cannot_be_completed(fmu):
     """An impossible step returns Discard with terminated = true, the last successful time, and
-    finite outputs; fmpy's simulate_fmu stops cleanly on it."""
+    finite outputs; in Step Failed (strict FMI 2.0) a step or a setter is an error, and a master
+    goes on from a saved state; fmpy's simulate_fmu stops cleanly on it."""
     params = {"analysis.max_iterations": 8, "analysis.min_step": 2e-4, "load_scale": 1000.0}
     s = Slave(fmu("iso_plate"))
     s.init(**params)
+    saved = s.s.getFMUstate()
     with pytest.raises(FMICallException) as e:
         s.step(1e-3)
     assert "discard" in str(e.value)
@@ -160,12 +162,15 @@ def test_step_that_cannot_be_completed(fmu):
     assert np.all(np.isfinite(s.get("tip.x", "tip.y", "tip.z")))
     z0 = s.get("tip.z")
     with pytest.raises(FMICallException):
-        s.step(5e-4)  # a shorter retry from the unchanged state fails the same way
-    assert s.get("tip.z") == z0 and s.s.getRealStatus(fmi2LastSuccessfulTime) == 0.0
-    s.set(load_scale=1.0)  # tunable in Step Failed: the retry with the normal load succeeds
+        s.step(5e-4)  # no step in Step Failed
+    assert "not allowed in state Step Failed" in last(s)
+    assert s.get("tip.z") == z0  # values stay readable (the error state)
+    s.s.setFMUstate(saved)  # back to Step Complete, before the failed step
+    s.set(load_scale=1.0)
     s.step(1e-3)
     assert not s.s.getBooleanStatus(fmi2Terminated)
     assert s.get("tip.z") != z0 and np.isfinite(s.get("tip.z"))
+    s.s.freeFMUstate(saved)
     s.free()
     r = simulate_fmu(fmu("iso_plate"), stop_time=0.01, output_interval=1e-3, start_values=params)
     assert r["time"][-1] == 0.0 and np.all(np.isfinite(r["tip.z"]))

@@ -1431,6 +1431,17 @@ fn fields(p: &[u8]) -> (Spans, Spans) {
         vector(&mut o, 1, &mut single, &mut elems); // prepared parameters
         vector(&mut o, 1, &mut single, &mut elems); // prepared inputs
     }
+    let n = word(o).min(p.len());
+    one(&mut o, 8, &mut single); // number of input derivatives
+    for _ in 0..n {
+        if one(&mut o, 1, &mut single) == 1 {
+            one(&mut o, 8, &mut single); // an input derivative
+        }
+    }
+    if one(&mut o, 1, &mut single) == 1 {
+        one(&mut o, 8, &mut single); // time of the previous inputs
+        vector(&mut o, 1, &mut single, &mut elems); // previous inputs
+    }
     if one(&mut o, 1, &mut single) == 1 {
         one(&mut o, 8, &mut single); // t
         for _ in 0..3 {
