@@ -50,10 +50,80 @@ impl ThreadBuffers {
     }
 }
 
+/// A linked coordinate of an element (an oblique symmetry plane): element-local index of the
+/// coordinate and of its masters, with their weights.
+#[derive(Clone, Copy, Debug)]
+struct ElemLink {
+    slave: usize,
+    masters: [(usize, f64); 2],
+    count: usize,
+}
+
+/// The linked coordinates of each element: `links[ptr[e]..ptr[e + 1]]` (`ptr` empty when the
+/// model has none).
+#[derive(Debug, Default)]
+struct ElemLinks {
+    ptr: Vec<u32>,
+    links: Vec<ElemLink>,
+}
+
+impl ElemLinks {
+    fn new(model: &Model, elem_dofs: &[[usize; 24]]) -> Result<ElemLinks, AllocError> {
+        if model.links.is_empty() {
+            return Ok(ElemLinks::default());
+        }
+        let mut ptr = try_with_capacity(elem_dofs.len() + 1, "element links")?;
+        let mut links = Vec::new();
+        ptr.push(0);
+        for g in elem_dofs {
+            for (a, &ga) in g.iter().enumerate() {
+                let Dof::Linked(k) = model.dofs[ga] else { continue };
+                let l = &model.links[k];
+                let mut el = ElemLink { slave: a, masters: [(0, 0.0); 2], count: l.count };
+                for (j, &(m, w)) in l.masters().iter().enumerate() {
+                    // masters are coordinates of the same node, so of the same element
+                    let b = g.iter().position(|&gb| gb == m).unwrap_or(a);
+                    el.masters[j] = (b, w);
+                }
+                links.push(el);
+            }
+            ptr.push(links.len() as u32);
+        }
+        Ok(ElemLinks { ptr, links })
+    }
+
+    fn of(&self, e: usize) -> &[ElemLink] {
+        if self.ptr.is_empty() {
+            return &[];
+        }
+        &self.links[self.ptr[e] as usize..self.ptr[e + 1] as usize]
+    }
+}
+
+/// The element matrix in the element's free coordinates, `T^T h T` (T the elimination of its
+/// linked coordinates): rows and columns of each linked coordinate added onto its masters'.
+fn condense(h: &mut [[f64; 24]; 24], links: &[ElemLink]) {
+    for l in links {
+        for &(m, w) in &l.masters[..l.count] {
+            for b in 0..24 {
+                h[m][b] += w * h[l.slave][b];
+            }
+        }
+    }
+    for l in links {
+        for row in h.iter_mut() {
+            for &(m, w) in &l.masters[..l.count] {
+                row[m] += w * row[l.slave];
+            }
+        }
+    }
+}
+
 /// The element loop over a range: evaluate, add forces into `f`, matrices into `vals`.
 struct ElementJob<'a> {
     model: &'a Model,
     elem_dofs: &'a [[usize; 24]],
+    elem_links: &'a ElemLinks,
     scatter: &'a [u32],
     x: &'a [f64],
     v: &'a [f64],
@@ -95,6 +165,7 @@ impl ElementJob<'_> {
                 f[g[a]] += out.f[a];
             }
             if want_h {
+                condense(&mut out.h, self.elem_links.of(e));
                 let map = &self.scatter[e * 576..(e + 1) * 576];
                 for a in 0..24 {
                     let row = &out.h[a];
@@ -133,6 +204,8 @@ pub struct Assembly {
     out: Box<ElementOutput>,
     /// Element global coordinates (nel x 24).
     pub elem_dofs: Vec<[usize; 24]>,
+    /// The elements' linked coordinates (oblique symmetry planes).
+    elem_links: ElemLinks,
     /// True when the last assembled matrix is symmetric by construction.
     pub symmetric: bool,
     /// Threads for the element loop (1: serial). Used only on meshes large enough to pay.
@@ -329,6 +402,7 @@ impl Assembly {
             vals,
             ws,
             out: Box::default(),
+            elem_links: ElemLinks::new(model, &elem_dofs)?,
             elem_dofs,
             symmetric: true,
             threads: model.threads,
@@ -360,7 +434,15 @@ impl Assembly {
         let threads = self.threads.clamp(1, 64).min(nel.div_ceil(PARALLEL_MIN_ELEMENTS).max(1));
         let mut energy;
         if threads <= 1 {
-            let job = ElementJob { model, elem_dofs: &self.elem_dofs, scatter: &self.scatter, x, v, tangent };
+            let job = ElementJob {
+                model,
+                elem_dofs: &self.elem_dofs,
+                elem_links: &self.elem_links,
+                scatter: &self.scatter,
+                x,
+                v,
+                tangent,
+            };
             energy = job.run(0..nel, eas, &mut self.ws, &mut self.out, f, &mut self.vals)?;
         } else {
             // Contiguous element chunks, one per thread; each thread owns a force vector and
@@ -370,7 +452,15 @@ impl Assembly {
                 self.pool.push(ThreadBuffers::new(max_pts, self.ws.want_energy, f.len(), self.vals.len()));
             }
             let per = nel.div_ceil(threads);
-            let job = ElementJob { model, elem_dofs: &self.elem_dofs, scatter: &self.scatter, x, v, tangent };
+            let job = ElementJob {
+                model,
+                elem_dofs: &self.elem_dofs,
+                elem_links: &self.elem_links,
+                scatter: &self.scatter,
+                x,
+                v,
+                tangent,
+            };
             let (first_eas, mut rest_eas) = eas.split_at_mut(per.min(nel) * nl);
             let results: Vec<Result<f64, AssemblyError>> = std::thread::scope(|sc| {
                 let mut handles = Vec::new();
@@ -416,13 +506,48 @@ impl Assembly {
                 f[gi] += s.k[d] * (x[gi] - s.anchor[d]) + s.c[d] * v[gi];
                 energy += 0.5 * s.k[d] * (x[gi] - s.anchor[d]).powi(2);
                 if want_h {
-                    if let Dof::Free(i) = model.dofs[gi] {
-                        self.vals[self.diag[i]] += ck * s.k[d] + cd * s.c[d];
-                    }
+                    self.add_entry(model, gi, gi, ck * s.k[d] + cd * s.c[d]);
                 }
             }
         }
         Ok(energy)
+    }
+
+    /// `out = K u` over all coordinates (zeroed first), K the stiffness tangent of elements and
+    /// springs at `x` (linear statics: the internal force of the displacement `u`). `eas`
+    /// holds the EAS parameters at `x`.
+    pub fn stiffness_times(
+        &mut self,
+        model: &Model,
+        x: &[f64],
+        u: &[f64],
+        eas: &mut [[f64; 5]],
+        out: &mut [f64],
+    ) -> Result<(), AssemblyError> {
+        out.fill(0.0);
+        let nl = model.section.layers.len();
+        let zero = [[0.0; 3]; 8];
+        for e in 0..model.elements.len() {
+            let g = &self.elem_dofs[e];
+            let mut q = [[0.0; 3]; 8];
+            for j in 0..8 {
+                for d in 0..3 {
+                    q[j][d] = x[g[3 * j + d]];
+                }
+            }
+            let req = EvalRequest { q: &q, qd: &zero, ck: 1.0, cd: 0.0, want_tangent: true };
+            evaluate(&model.elements[e], &req, &mut self.ws, &mut eas[e * nl..(e + 1) * nl], &mut self.out)
+                .map_err(|error| AssemblyError::Element { element: e, error })?;
+            for a in 0..24 {
+                out[g[a]] += (0..24).map(|b| self.out.h[a][b] * u[g[b]]).sum::<f64>();
+            }
+        }
+        for s in &model.springs {
+            for d in 0..3 {
+                out[6 * s.node + d] += s.k[d] * u[6 * s.node + d];
+            }
+        }
+        Ok(())
     }
 
     /// External forces at `at` into `f` (zeroed first): loads and gravity times the load
@@ -491,12 +616,9 @@ impl Assembly {
                             let mx = [[0.0, -mv[2], mv[1]], [mv[2], 0.0, -mv[0]], [-mv[1], mv[0], 0.0]];
                             let mxd = cross(&mv, &dv);
                             for a in 0..3 {
-                                let Dof::Free(ra) = model.dofs[6 * nd + 3 + a] else { continue };
                                 for b in 0..3 {
-                                    let Dof::Free(cb) = model.dofs[6 * nd + 3 + b] else { continue };
                                     let dfab = (mx[a][b] * d2 - 2.0 * mxd[a] * dv[b]) / (d2 * d2);
-                                    let k = self.find(ra, cb);
-                                    self.vals[k] -= ck * dfab;
+                                    self.add_entry(model, 6 * nd + 3 + a, 6 * nd + 3 + b, -ck * dfab);
                                 }
                             }
                             self.symmetric = false;
@@ -526,6 +648,36 @@ impl Assembly {
 
     fn find(&self, r: usize, c: usize) -> usize {
         position(&self.col_ptr, &self.row_idx, r, c)
+    }
+
+    /// Adds `value`, the entry (ga, gb) of a matrix over all coordinates, to the reduced matrix
+    /// values: onto the free coordinates themselves, or through the weights of linked ones onto
+    /// their masters (constrained coordinates drop out).
+    fn add_entry(&mut self, model: &Model, ga: usize, gb: usize, value: f64) {
+        let targets = |g: usize| -> ([(usize, f64); 2], usize) {
+            match model.dofs[g] {
+                Dof::Free(i) => ([(i, 1.0), (0, 0.0)], 1),
+                Dof::Linked(k) => {
+                    let l = &model.links[k];
+                    let mut t = [(0, 0.0); 2];
+                    for (j, &(m, w)) in l.masters().iter().enumerate() {
+                        if let Dof::Free(i) = model.dofs[m] {
+                            t[j] = (i, w);
+                        }
+                    }
+                    (t, l.count)
+                }
+                Dof::Fixed | Dof::Prescribed(_) => ([(0, 0.0); 2], 0),
+            }
+        };
+        let (ra, na) = targets(ga);
+        let (cb, nb) = targets(gb);
+        for &(r, wr) in &ra[..na] {
+            for &(c, wc) in &cb[..nb] {
+                let k = if r == c { self.diag[r] } else { self.find(r, c) };
+                self.vals[k] += wr * wc * value;
+            }
+        }
     }
 
     /// Follower pressure on the mid-surface of element `e`: f_k = p int S_k (r_xi x r_eta).
@@ -574,11 +726,8 @@ impl Assembly {
             for k in 0..4 {
                 for j in 0..4 {
                     for a in 0..3 {
-                        let Dof::Free(ra) = model.dofs[6 * nodes[k] + a] else { continue };
                         for b in 0..3 {
-                            let Dof::Free(cb) = model.dofs[6 * nodes[j] + b] else { continue };
-                            let idx = self.find(ra, cb);
-                            self.vals[idx] -= ck * kk[k][j][a][b];
+                            self.add_entry(model, 6 * nodes[k] + a, 6 * nodes[j] + b, -ck * kk[k][j][a][b]);
                         }
                     }
                 }

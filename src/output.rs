@@ -18,7 +18,7 @@ impl Simulation {
             Quantity::Gradient => s.x[6 * o.target + 3 + c],
             Quantity::ReactionForce => {
                 let k = &self.model.constraints[o.target];
-                k.nodes.iter().map(|&n| s.reactions[6 * n + c]).sum()
+                k.nodes.iter().map(|&n| self.node_reaction(o.target, n).0[c]).sum()
             }
             Quantity::ReactionMoment => {
                 let k = &self.model.constraints[o.target];
@@ -30,8 +30,7 @@ impl Simulation {
                 for &n in &k.nodes {
                     let x = [s.x[6 * n], s.x[6 * n + 1], s.x[6 * n + 2]];
                     let d = [s.x[6 * n + 3], s.x[6 * n + 4], s.x[6 * n + 5]];
-                    let rf = [s.reactions[6 * n], s.reactions[6 * n + 1], s.reactions[6 * n + 2]];
-                    let rd = [s.reactions[6 * n + 3], s.reactions[6 * n + 4], s.reactions[6 * n + 5]];
+                    let (rf, rd) = self.node_reaction(o.target, n);
                     mom = add(&mom, &add(&cross(&sub(&x, &center), &rf), &cross(&d, &rd)));
                 }
                 mom[c]
@@ -39,6 +38,29 @@ impl Simulation {
             Quantity::KineticEnergy => self.asm.kinetic_energy(&self.model, &s.v),
             Quantity::StrainEnergy => s.strain_energy,
         }
+    }
+
+    /// The reaction of constraint `ci` on node `n`: on its position (N) and gradient (N m)
+    /// coordinates. Where symmetry planes hold a node, its reaction r splits uniquely into
+    /// the planes' normal forces and the held coordinates' components (`Model::plane_shares`):
+    /// a plane reports its own, a `fix` the rest.
+    fn node_reaction(&self, ci: usize, n: usize) -> (V3, V3) {
+        let r = &self.state.reactions;
+        let k = &self.model.constraints[ci];
+        let mut out = [[0.0; 3]; 2];
+        for (kind, o) in out.iter_mut().enumerate() {
+            let b = 6 * n + 3 * kind;
+            let rv = [r[b], r[b + 1], r[b + 2]];
+            let shares = self.model.shares_of(n, kind);
+            *o = match k.normal {
+                Some(_) => shares
+                    .iter()
+                    .filter(|s| s.constraint == ci)
+                    .fold([0.0; 3], |acc, s| add(&acc, &scale(&s.n, dot(&s.w, &rv)))),
+                None => shares.iter().fold(rv, |acc, s| sub(&acc, &scale(&s.n, dot(&s.w, &rv)))),
+            };
+        }
+        (out[0], out[1])
     }
 
     /// Index of the first output that is not finite, if any (no allocation: the FMU checks it

@@ -35,6 +35,17 @@ impl Problem<'_> {
         self.asm.external(self.model, at, tangent, f)
     }
 
+    /// `out = K(x) u` over all coordinates (elements and springs).
+    pub fn stiffness_times(
+        &mut self,
+        x: &[f64],
+        u: &[f64],
+        eas: &mut [[f64; 5]],
+        out: &mut [f64],
+    ) -> Result<(), AssemblyError> {
+        self.asm.stiffness_times(self.model, x, u, eas, out)
+    }
+
     /// `out = M a` over all coordinates.
     pub fn mass_times(&self, a: &[f64], out: &mut [f64]) {
         self.asm.mass_times(self.model, a, out)

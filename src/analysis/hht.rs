@@ -220,7 +220,8 @@ impl Hht {
         let (h, beta) = (c.h, c.beta);
         for (g, dof) in problem.dofs().iter().enumerate() {
             match dof {
-                Dof::Fixed => n.a1[g] = 0.0,
+                // linked coordinates (oblique symmetry planes) are refused in dynamics
+                Dof::Fixed | Dof::Linked(_) => n.a1[g] = 0.0,
                 Dof::Prescribed(_) => {
                     n.a1[g] = (n.x1[g] - s.x[g] - h * s.v[g] - h * h * (0.5 - beta) * s.a[g]) / (beta * h * h);
                 }

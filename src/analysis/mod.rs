@@ -267,6 +267,12 @@ impl Forces {
                 (_, false) => self.fi[g] - self.fe[g],
             };
         }
+        // the masters of linked coordinates carry a share of the plane's reaction
+        for l in &problem.model.links {
+            for &(m, _) in l.masters() {
+                state.reactions[m] = self.fi[m] - self.fe[m];
+            }
+        }
     }
 }
 

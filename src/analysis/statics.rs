@@ -6,11 +6,15 @@
 //! applied force is `(1 - lambda) f_0 + lambda f_ext(x)`, where `f_0` is the internal force of
 //! the starting state (the loads it balances), and prescribed coordinates move from their
 //! current values to the new ones; lambda is stepped from 0 to 1 as above.
+//!
+//! Linear statics is the same driver on one system: a single solve with the tangent at the
+//! reference state and the loads at lambda = 1.
 
 use super::newton::{NewtonSettings, NewtonSystem};
 use super::{AttemptError, Context, Forces, SolveError, State};
 use crate::assembly::{LoadPoint, TangentWeights};
 use crate::memory::{try_copy, try_vec, AllocError};
+use crate::model::settings::Geometry;
 use crate::model::{Dof, Model, StaticSettings};
 use crate::problem::Problem;
 
@@ -108,6 +112,9 @@ impl Statics {
     /// The next converged increment (None when the full load is reached), cutting back on
     /// failure; on error the state is that of the last converged increment.
     pub fn next_increment(&mut self, cx: &mut Context) -> Result<Option<StaticStep>, SolveError> {
+        if self.settings.geometry == Geometry::Linear {
+            return self.linear(cx);
+        }
         let nominal = self.nominal_increment();
         while self.lambda < 1.0 - 1e-14 {
             // keep load factors on a clean grid (0.6, not 0.6000000000000001)
@@ -172,6 +179,81 @@ impl Statics {
     }
 }
 
+impl Statics {
+    /// Linear statics: `K0 u = f_ext` at the reference state (None once solved); the internal
+    /// forces, reactions and strain energy of the result are the linear ones, `K0 u`.
+    fn linear(&mut self, cx: &mut Context) -> Result<Option<StaticStep>, SolveError> {
+        if self.lambda >= 1.0 {
+            return Ok(None);
+        }
+        let failed = |e: AttemptError| SolveError::StaticFailed { load_factor: 0.0, reason: format!("{e}") };
+        cx.state.x.copy_from_slice(&self.reference);
+        cx.state.v.fill(0.0);
+        let settings = NewtonSettings { max_iterations: 1, every_iteration: true, matrix_key: 1.0, reuse_kept: false };
+        let mut sys =
+            LinearSystem { problem: &mut cx.problem, state: cx.state, forces: &mut self.forces, zero_v: &self.zero_v };
+        let iterations = cx.newton.solve(&mut sys, &settings, cx.stats).map_err(failed)?;
+        // u into `target`, K0 u into the inertia buffer (unused by statics)
+        let (u, ku) = (&mut self.target, &mut self.forces.ma);
+        for (ug, (x, x0)) in u.iter_mut().zip(cx.state.x.iter().zip(&self.reference)) {
+            *ug = x - x0;
+        }
+        cx.problem.stiffness_times(&self.reference, u, &mut cx.state.eas, ku).map_err(|e| failed(e.into()))?;
+        cx.state.strain_energy = 0.5 * u.iter().zip(ku.iter()).map(|(a, b)| a * b).sum::<f64>();
+        for (f, k) in self.forces.fi.iter_mut().zip(ku.iter()) {
+            *f += k;
+        }
+        self.forces.record(&cx.problem, cx.state, false);
+        self.lambda = 1.0;
+        cx.state.t = 1.0;
+        cx.stats.steps += 1;
+        Ok(Some(StaticStep { load_factor: 1.0, iterations, residuals: cx.stats.last_residuals.clone() }))
+    }
+}
+
+/// The linear static system: one correction from the reference state.
+struct LinearSystem<'s, 'p> {
+    problem: &'s mut Problem<'p>,
+    state: &'s mut State,
+    forces: &'s mut Forces,
+    zero_v: &'s [f64],
+}
+
+impl NewtonSystem for LinearSystem<'_, '_> {
+    const RESIDUAL_TEST: bool = false;
+
+    fn residual(&mut self, matrix: bool, rhs: &mut [f64]) -> Result<f64, AttemptError> {
+        let s = &mut *self.state;
+        let f = &mut *self.forces;
+        let tangent = matrix.then_some(TangentWeights { ck: 1.0, cd: 0.0 });
+        s.strain_energy = self.problem.internal((&s.x, self.zero_v), tangent, &mut s.eas, &mut f.fi)?;
+        // dead loads in their reference directions: no load stiffness
+        let at = LoadPoint { t: 0.0, x: &s.x, inputs: &s.inputs, load_factor: 1.0 };
+        self.problem.external(&at, None, &mut f.fe)?;
+        for (i, &g) in self.problem.free().iter().enumerate() {
+            rhs[i] = -(f.fi[g] - f.fe[g]);
+        }
+        self.problem.model.reduce_links(|g| -(f.fi[g] - f.fe[g]), rhs);
+        Ok(rhs.iter().map(|r| r * r).sum::<f64>().sqrt())
+    }
+
+    fn matrix(&self) -> (&[f64], bool) {
+        self.problem.matrix()
+    }
+
+    fn correct(&mut self, du: &[f64], _residual: f64) -> Result<bool, AttemptError> {
+        for (i, &g) in self.problem.free().iter().enumerate() {
+            self.state.x[g] += du[i];
+        }
+        self.problem.model.update_links(&mut self.state.x);
+        Ok(true)
+    }
+
+    fn singular(&self) -> AttemptError {
+        AttemptError::Diverged("the tangent is singular: is rigid-body motion left unconstrained?".into())
+    }
+}
+
 /// Equilibrium at one load factor, in the free coordinates.
 struct IncrementSystem<'s, 'p> {
     problem: &'s mut Problem<'p>,
@@ -200,17 +282,20 @@ impl NewtonSystem for IncrementSystem<'_, '_> {
         s.strain_energy = self.problem.internal((&s.x, self.zero_v), tangent, &mut s.eas, &mut f.fi)?;
         let at = LoadPoint { t: 0.0, x: &s.x, inputs: &s.inputs, load_factor: self.lambda };
         self.problem.external(&at, tangent, &mut f.fe)?;
-        let mut rn = 0.0f64;
         if let Some(f0) = self.start_force {
             for &g in self.problem.free() {
                 f.fe[g] += (1.0 - self.lambda) * f0[g];
             }
+            // linked coordinates enter the reduced residual too
+            for l in &self.problem.model.links {
+                f.fe[l.coord] += (1.0 - self.lambda) * f0[l.coord];
+            }
         }
         for (i, &g) in self.problem.free().iter().enumerate() {
-            let r = f.fi[g] - f.fe[g];
-            rhs[i] = -r;
-            rn += r * r;
+            rhs[i] = -(f.fi[g] - f.fe[g]);
         }
+        self.problem.model.reduce_links(|g| -(f.fi[g] - f.fe[g]), rhs);
+        let rn = rhs.iter().map(|r| r * r).sum::<f64>();
         // force scale: applied loads and the internal forces they balance (reactions too)
         self.force_scale = f.fe.iter().chain(f.fi.iter()).map(|v| v * v).sum::<f64>().sqrt();
         Ok(rn.sqrt())
@@ -230,6 +315,7 @@ impl NewtonSystem for IncrementSystem<'_, '_> {
             self.state.x[g] += dx[i];
             dmax = dmax.max(dx[i].abs());
         }
+        self.problem.model.update_links(&mut self.state.x);
         self.tiny_step = dmax <= 1e-13 * self.length;
         if dmax > 10.0 * self.length {
             return Err(AttemptError::Diverged(format!("Newton correction {dmax:.3e} m exceeds 10x the model size")));

@@ -8,7 +8,7 @@ use super::*;
 use crate::element::{ElementRef, Quadrature, Remedies};
 use crate::material::Material;
 use crate::memory::{try_vec, try_with_capacity, Estimate, Limit};
-use crate::scene::{ConstraintSpec, DofSelection, LoadSpec, MaterialSpec, MeshSpec, NodeSetSpec, Scene, SceneError};
+use crate::scene::{ConstraintSpec, LoadSpec, MaterialSpec, MeshSpec, NodeSetSpec, Scene, SceneError};
 use crate::section::{Layer, Section};
 use std::collections::BTreeMap;
 
@@ -143,8 +143,9 @@ impl Model {
         let springs = build_springs(scene, &mesh, &node_sets);
         let outputs = build_outputs(scene, &node_sets, &map.constraints)?;
         let analysis = Analysis::from(&scene.analysis);
-        if matches!(analysis, Analysis::Static(_)) {
-            check_held(&mesh, &map.dofs, &springs)?;
+        match analysis {
+            Analysis::Static(_) => check_held(&mesh, &map.held, &springs)?,
+            Analysis::Dynamic(_) => oblique_planes_static(scene, &map)?,
         }
         let total_mass = elements.iter().map(|e| e.mass).sum::<f64>() + point_mass.iter().sum::<f64>();
         Ok(Model {
@@ -153,6 +154,8 @@ impl Model {
             elements,
             dofs: map.dofs,
             free: map.free,
+            links: map.links,
+            plane_shares: map.plane_shares,
             constraints: map.constraints,
             loads,
             point_mass,
@@ -168,6 +171,26 @@ impl Model {
             counts,
         })
     }
+}
+
+/// Oblique symmetry planes (linked coordinates) are solved by the static analyses only.
+fn oblique_planes_static(scene: &Scene, map: &DofMap) -> Result<(), SceneError> {
+    let Some(l) = map.links.first() else { return Ok(()) };
+    let node = l.coord / 6;
+    let i = scene
+        .constraints
+        .iter()
+        .enumerate()
+        .position(|(i, c)| {
+            matches!(c, ConstraintSpec::Symmetry { .. })
+                && map.constraints.iter().any(|k| k.name == c.display_name(i) && k.nodes.contains(&node))
+        })
+        .unwrap_or(0);
+    Err(SceneError::new(
+        &format!("constraints.{i}.symmetry.normal"),
+        "a symmetry plane oblique to the global axes is supported by static analyses only (a plane \
+         normal to x, y or z works in dynamic analyses too)",
+    ))
 }
 
 /// The plies; every material of the scene is checked for a positive definite stiffness (the
@@ -257,7 +280,11 @@ fn check_node_gradients(
 struct DofMap {
     dofs: Vec<Dof>,
     free: Vec<usize>,
+    links: Vec<Link>,
+    plane_shares: Vec<PlaneShare>,
     constraints: Vec<Constraint>,
+    /// The constraint equations for the rigid-body check.
+    held: Vec<HeldRow>,
 }
 
 /// The prescribed motion of a `prescribed_motion` constraint (None for `fix`), with its inputs.
@@ -284,35 +311,78 @@ fn motion_of(c: &ConstraintSpec, i: usize, inputs: &mut InputTable) -> Result<Op
     }))
 }
 
-fn build_dof_map(
+fn centroid(mesh: &Mesh, nodes: &[usize]) -> V3 {
+    let mut c = [0.0; 3];
+    for &n in nodes {
+        c = add(&c, &mesh.positions[n]);
+    }
+    scale(&c, 1.0 / nodes.len() as f64)
+}
+
+/// The nodes of a symmetry plane: its set (each node checked to lie on the plane) or every
+/// node within the tolerance.
+fn plane_nodes(
+    mesh: &Mesh,
+    node_sets: &BTreeMap<String, Vec<usize>>,
+    i: usize,
+    (set, point, normal, tolerance): (&Option<String>, &V3, &V3, Option<f64>),
+) -> Result<Vec<usize>, SceneError> {
+    let tol = tolerance.unwrap_or(1e-6 * mesh.extent());
+    let distance = |n: usize| dot(normal, &sub(&mesh.positions[n], point));
+    let path = format!("constraints.{i}.symmetry");
+    let nodes: Vec<usize> = match set {
+        Some(s) => {
+            let nodes = node_sets[s].clone();
+            if let Some(&n) = nodes.iter().find(|&&n| distance(n).abs() > tol) {
+                return Err(SceneError::new(
+                    &format!("{path}.set"),
+                    format!(
+                        "node {n} of set '{s}' is {:.6e} m from the plane (tolerance {tol:.3e} m): a symmetry \
+                         plane's nodes must lie on it",
+                        distance(n)
+                    ),
+                ));
+            }
+            nodes
+        }
+        None => (0..mesh.num_nodes()).filter(|&n| distance(n).abs() <= tol).collect(),
+    };
+    if nodes.is_empty() {
+        return Err(SceneError::new(&path, format!("no node lies within {tol:.3e} m of the plane")));
+    }
+    Ok(nodes)
+}
+
+/// `fix` and `prescribed_motion`: their coordinates, one by one.
+fn held_coordinates(
     scene: &Scene,
     mesh: &Mesh,
     node_sets: &BTreeMap<String, Vec<usize>>,
     inputs: &mut InputTable,
-) -> Result<DofMap, ModelError> {
-    let ndof = 6 * mesh.num_nodes();
-    let mut dofs = try_vec(ndof, Dof::Free(0), "DOF map")?;
-    let mut constraints = Vec::new();
+    dofs: &mut [Dof],
+    constraints: &mut Vec<Constraint>,
+) -> Result<(), ModelError> {
     for (i, c) in scene.constraints.iter().enumerate() {
-        let (name, set, sel, center) = match c {
-            ConstraintSpec::Fix { name, set, dofs } => (name, set, *dofs, None),
-            ConstraintSpec::PrescribedMotion { name, set, dofs, center, .. } => (name, set, *dofs, *center),
+        let (set, sel, center) = match c {
+            ConstraintSpec::Fix { set, dofs, .. } => (set, dofs, None),
+            ConstraintSpec::PrescribedMotion { set, dofs, center, .. } => (set, dofs, *center),
+            ConstraintSpec::Symmetry { .. } => continue,
         };
         let motion = motion_of(c, i, inputs)?;
         let nodes = node_sets[set].clone();
-        let range = match sel {
-            DofSelection::All => 0..6,
-            DofSelection::Position => 0..3,
-            DofSelection::Gradient => 3..6,
-        };
+        // validation has checked the list
+        let local = sel.indices().map_err(|(k, m)| SceneError::new(&format!("constraints.{i}.dofs.{k}"), m))?;
         let mut cdofs = Vec::new();
         for &n in &nodes {
-            for d in range.clone() {
+            for &d in &local {
                 let g = 6 * n + d;
                 if dofs[g] != Dof::Free(0) {
                     return Err(SceneError::new(
                         &format!("constraints.{i}"),
-                        format!("node {n} coordinate {d} is already constrained by another constraint"),
+                        format!(
+                            "node {n} coordinate {} is already constrained by another constraint",
+                            crate::scene::COORDINATE_NAMES[d]
+                        ),
                     )
                     .into());
                 }
@@ -320,27 +390,110 @@ fn build_dof_map(
                 cdofs.push(g);
             }
         }
-        let mut centroid = [0.0; 3];
-        for &n in &nodes {
-            centroid = add(&centroid, &mesh.positions[n]);
-        }
-        let centroid = scale(&centroid, 1.0 / nodes.len() as f64);
+        let centre = centroid(mesh, &nodes);
         constraints.push(Constraint {
-            name: name.clone().unwrap_or_else(|| set.clone()),
+            name: c.display_name(i),
             nodes,
             dofs: cdofs,
             motion,
-            center: center.unwrap_or(centroid),
+            center: center.unwrap_or(centre),
+            normal: None,
         });
     }
+    Ok(())
+}
+
+/// `symmetry`: the planes' equations eliminated node by node ([`super::symmetry`]). The
+/// constraints are appended after the others (validation gives every constraint its own name).
+fn symmetry_planes(
+    scene: &Scene,
+    mesh: &Mesh,
+    node_sets: &BTreeMap<String, Vec<usize>>,
+    map: &mut DofMap,
+) -> Result<(), ModelError> {
+    let mut through: BTreeMap<usize, Vec<(usize, V3)>> = BTreeMap::new();
+    // scene index of a plane -> index in the model's constraints
+    let mut index_of = BTreeMap::new();
+    for (i, c) in scene.constraints.iter().enumerate() {
+        let ConstraintSpec::Symmetry { set, point, normal, tolerance, .. } = c else { continue };
+        let n = normalize(normal);
+        let nodes = plane_nodes(mesh, node_sets, i, (set, point, &n, *tolerance))?;
+        for &node in &nodes {
+            through.entry(node).or_default().push((i, n));
+        }
+        index_of.insert(i, map.constraints.len());
+        let mut cdofs: Vec<usize> = nodes.iter().flat_map(|&k| 6 * k..6 * k + 6).collect();
+        cdofs.sort_unstable();
+        map.constraints.push(Constraint {
+            name: c.display_name(i),
+            center: centroid(mesh, &nodes),
+            nodes,
+            dofs: cdofs,
+            motion: None,
+            normal: Some(n),
+        });
+    }
+    let path = |k: usize| format!("constraints.{k}.symmetry");
+    let mut in_element = vec![false; mesh.num_nodes()];
+    for e in &mesh.elements {
+        for &n in e {
+            in_element[n] = true;
+        }
+    }
+    for (&node, normals) in &through {
+        for kind in 0..2 {
+            let reference = if kind == 0 { mesh.positions[node] } else { mesh.gradients[node] };
+            let t = super::symmetry::Triple { node, kind, reference, normals };
+            let before = map.links.len();
+            let base = 6 * node + 3 * kind;
+            let held: Vec<usize> = (0..3).filter(|&d| !matches!(map.dofs[base + d], Dof::Free(_))).collect();
+            let rows = super::symmetry::eliminate(&t, &mut map.dofs, &mut map.links, path)?;
+            for &(_, a) in &rows {
+                map.held.push(HeldRow { node, kind, a });
+            }
+            for (k, w) in super::symmetry::shares(&held, &rows) {
+                let n = rows.iter().find(|r| r.0 == k).map(|r| r.1).unwrap_or_default();
+                map.plane_shares.push(PlaneShare { node, kind, constraint: index_of[&k], w, n });
+            }
+            if map.links.len() > before && !in_element[node] {
+                return Err(SceneError::new(
+                    &path(normals[0].0),
+                    format!("node {node} on the oblique plane belongs to no element: it cannot be linked"),
+                )
+                .into());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn build_dof_map(
+    scene: &Scene,
+    mesh: &Mesh,
+    node_sets: &BTreeMap<String, Vec<usize>>,
+    inputs: &mut InputTable,
+) -> Result<DofMap, ModelError> {
+    let ndof = 6 * mesh.num_nodes();
+    let mut map = DofMap {
+        dofs: try_vec(ndof, Dof::Free(0), "DOF map")?,
+        free: Vec::new(),
+        links: Vec::new(),
+        plane_shares: Vec::new(),
+        constraints: Vec::new(),
+        held: Vec::new(),
+    };
+    held_coordinates(scene, mesh, node_sets, inputs, &mut map.dofs, &mut map.constraints)?;
+    symmetry_planes(scene, mesh, node_sets, &mut map)?;
+    super::symmetry::axis_rows(&map.dofs, &mut map.held);
     let mut free = try_with_capacity(ndof, "free coordinates")?;
-    for (g, d) in dofs.iter_mut().enumerate() {
+    for (g, d) in map.dofs.iter_mut().enumerate() {
         if *d == Dof::Free(0) {
             *d = Dof::Free(free.len());
             free.push(g);
         }
     }
-    Ok(DofMap { dofs, free, constraints })
+    map.free = free;
+    Ok(map)
 }
 
 fn build_loads(

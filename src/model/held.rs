@@ -1,7 +1,7 @@
 //! The rigid-body check of static analyses: every connected part of the mesh must be held
 //! against all six rigid-body motions, or the tangent is singular.
 
-use super::{Dof, Spring};
+use super::{HeldRow, Spring};
 use crate::math::*;
 use crate::mesh::Mesh;
 use crate::scene::SceneError;
@@ -11,10 +11,10 @@ use std::collections::BTreeMap;
 /// motions, or its tangent is singular. For each part, the six infinitesimal rigid motions of
 /// the reference configuration (translations; rotations about the part's centroid, scaled by its
 /// size, moving positions by w x (X - c) and gradients by w x D) are restricted to the held
-/// coordinates (fixed or prescribed, and springs with positive stiffness); a motion that none of
-/// them sees is an eigenvector of the 6x6 Gram matrix with a zero eigenvalue. The error says
+/// constraint equations (fixed or prescribed coordinates, symmetry planes' normal components,
+/// and springs with positive stiffness); a motion that none of them sees is an eigenvector of the 6x6 Gram matrix with a zero eigenvalue. The error says
 /// which motion is free.
-pub(super) fn check_held(mesh: &Mesh, dofs: &[Dof], springs: &[Spring]) -> Result<(), SceneError> {
+pub(super) fn check_held(mesh: &Mesh, rows: &[HeldRow], springs: &[Spring]) -> Result<(), SceneError> {
     let nn = mesh.num_nodes();
     // connected parts (union-find over the elements)
     let mut parent: Vec<usize> = (0..nn).collect();
@@ -36,10 +36,18 @@ pub(super) fn check_held(mesh: &Mesh, dofs: &[Dof], springs: &[Spring]) -> Resul
         let r = root(&mut parent, n);
         parts.entry(r).or_default().push(n);
     }
-    let mut spring_k = vec![[0.0f64; 3]; nn];
-    for s in springs {
+    // the equations of every node: constraints, then springs along their stiff axes
+    let mut by_node: Vec<Vec<HeldRow>> = vec![Vec::new(); nn];
+    for r in rows {
+        by_node[r.node].push(*r);
+    }
+    for sp in springs {
         for d in 0..3 {
-            spring_k[s.node][d] += s.k[d];
+            if sp.k[d] > 0.0 {
+                let mut a = [0.0; 3];
+                a[d] = 1.0;
+                by_node[sp.node].push(HeldRow { node: sp.node, kind: 0, a });
+            }
         }
     }
     for nodes in parts.values() {
@@ -60,22 +68,17 @@ pub(super) fn check_held(mesh: &Mesh, dofs: &[Dof], springs: &[Spring]) -> Resul
         for &n in nodes {
             let x = scale(&sub(&mesh.positions[n], &c), 1.0 / size);
             let dvec = mesh.gradients[n];
-            for d in 0..6 {
-                let held =
-                    matches!(dofs[6 * n + d], Dof::Fixed | Dof::Prescribed(_)) || (d < 3 && spring_k[n][d] > 0.0);
-                if !held {
-                    continue;
-                }
-                // row: coordinate (n, d) under each of the six unit motions
+            for r in &by_node[n] {
+                // row: the equation a . dv of the triple under each of the six unit motions
                 let mut m = [0.0; 6];
                 for w in 0..3 {
                     let mut axis = [0.0; 3];
                     axis[w] = 1.0;
-                    if d < 3 {
-                        m[w] = if w == d { 1.0 } else { 0.0 };
-                        m[3 + w] = cross(&axis, &x)[d];
+                    if r.kind == 0 {
+                        m[w] = r.a[w];
+                        m[3 + w] = dot(&r.a, &cross(&axis, &x));
                     } else {
-                        m[3 + w] = cross(&axis, &dvec)[d - 3];
+                        m[3 + w] = dot(&r.a, &cross(&axis, &dvec));
                     }
                 }
                 add_row(&m);

@@ -9,6 +9,7 @@ mod held;
 mod interface;
 mod profile;
 pub mod settings;
+mod symmetry;
 
 pub use interface::Interface;
 pub use profile::Profile;
@@ -64,6 +65,51 @@ pub enum Dof {
     Fixed,
     /// Moved by prescribed motion number `k`.
     Prescribed(usize),
+    /// Eliminated by a linear constraint of its node (a symmetry plane): follows the free
+    /// coordinates of its link number `k` ([`Link`]).
+    Linked(usize),
+}
+
+/// A coordinate eliminated by an oblique symmetry plane: `x[coord] = offset + sum w x[m]` over
+/// its masters `(m, w)`, free coordinates of the same node and kind (position or gradient).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Link {
+    pub coord: usize,
+    /// m (position) or 1 (gradient).
+    pub offset: f64,
+    /// Global master coordinates and their weights; the first `count` are used.
+    pub masters: [(usize, f64); 2],
+    pub count: usize,
+}
+
+impl Link {
+    /// The masters in use.
+    pub fn masters(&self) -> &[(usize, f64)] {
+        &self.masters[..self.count]
+    }
+}
+
+/// A symmetry plane's share of the reaction of one node triple: multiplier `w . r` (r the
+/// triple's reaction), reaction `(w . r) n`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaneShare {
+    pub node: usize,
+    /// 0: position, 1: gradient.
+    pub kind: usize,
+    /// The constraint (index in `Model::constraints`).
+    pub constraint: usize,
+    pub w: V3,
+    /// The plane's unit normal.
+    pub n: V3,
+}
+
+/// One constraint equation `a . (v - v0) = 0` on a node's position (`kind` 0) or gradient
+/// (`kind` 1) triple `v`: what the rigid-body check sees of the constraints.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeldRow {
+    pub node: usize,
+    pub kind: usize,
+    pub a: V3,
 }
 
 /// A constraint on a node set.
@@ -76,6 +122,8 @@ pub struct Constraint {
     pub motion: Option<Motion>,
     /// Reference point for reaction moments (m).
     pub center: V3,
+    /// The unit normal of a symmetry plane (its reactions are the normal components).
+    pub normal: Option<V3>,
 }
 
 /// A prescribed rigid motion: x = c + p(t) + R(t)(X - c), D = R(t) D0.
@@ -143,6 +191,10 @@ pub struct Model {
     pub dofs: Vec<Dof>,
     /// Global index of each free coordinate.
     pub free: Vec<usize>,
+    /// The coordinates eliminated by oblique symmetry planes ([`Dof::Linked`]).
+    pub links: Vec<Link>,
+    /// The symmetry planes' shares of the reactions, sorted by (node, kind).
+    pub plane_shares: Vec<PlaneShare>,
     pub constraints: Vec<Constraint>,
     pub loads: Vec<Load>,
     /// Extra lumped mass on each node's position (kg).
@@ -200,6 +252,34 @@ impl Model {
         }
         let angle = m.angle.value(t) + m.angle_input.map(|i| inputs[i]).unwrap_or(0.0);
         Some((p, angle))
+    }
+
+    /// The shares of the symmetry planes in the reaction of node `n`'s triple `kind`.
+    pub fn shares_of(&self, n: usize, kind: usize) -> &[PlaneShare] {
+        let s = &self.plane_shares;
+        let lo = s.partition_point(|p| (p.node, p.kind) < (n, kind));
+        let hi = s.partition_point(|p| (p.node, p.kind) <= (n, kind));
+        &s[lo..hi]
+    }
+
+    /// Sets every linked coordinate from its masters (after the free ones changed).
+    pub fn update_links(&self, x: &mut [f64]) {
+        for l in &self.links {
+            x[l.coord] = l.offset + l.masters().iter().map(|&(m, w)| w * x[m]).sum::<f64>();
+        }
+    }
+
+    /// Adds the linked coordinates' entries of a vector over all coordinates, `r(g)`, to the
+    /// reduced vector `out` (the transpose of the elimination: `out_m += w r(coord)`).
+    pub fn reduce_links(&self, r: impl Fn(usize) -> f64, out: &mut [f64]) {
+        for l in &self.links {
+            let rs = r(l.coord);
+            for &(m, w) in l.masters() {
+                if let Dof::Free(i) = self.dofs[m] {
+                    out[i] += w * rs;
+                }
+            }
+        }
     }
 
     /// Prescribed values of the coordinates of constraint `k` at time `t` (written into `x`).

@@ -95,6 +95,18 @@ pub struct StaticSettings {
     pub tolerance: f64,
     /// Smallest load increment the cut-back may reach.
     pub min_increment: f64,
+    /// Large displacements (load stepping) or the linear solve at the reference state.
+    pub geometry: Geometry,
+}
+
+/// The kinematics of a static analysis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Geometry {
+    /// Large displacements: Newton on the nonlinear equilibrium, load stepped.
+    Nonlinear,
+    /// Small displacements: one solve `K0 u = f_ext` with the tangent at the reference state
+    /// and the loads at full value (dead, in their reference directions).
+    Linear,
 }
 
 /// The analysis a model is built for.
@@ -159,6 +171,10 @@ impl From<&scene::AnalysisSpec> for Analysis {
                 max_iterations: s.max_iterations,
                 tolerance: s.tolerance,
                 min_increment: s.min_increment,
+                geometry: match s.geometry {
+                    scene::Geometry::Nonlinear => Geometry::Nonlinear,
+                    scene::Geometry::Linear => Geometry::Linear,
+                },
             }),
         }
     }

@@ -241,8 +241,49 @@ pub enum DofSelection {
     Gradient,
 }
 
-fn dof_all() -> DofSelection {
-    DofSelection::All
+fn dof_all() -> Dofs {
+    Dofs::Named(DofSelection::All)
+}
+
+/// The coordinates a `fix` or `prescribed_motion` holds: a named group, or a list of the
+/// node's coordinate names `x, y, z, Dx, Dy, Dz` (position and transverse gradient).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(untagged)]
+pub enum Dofs {
+    Named(DofSelection),
+    List(Vec<String>),
+}
+
+/// The names of a node's six coordinates, in storage order.
+pub const COORDINATE_NAMES: [&str; 6] = ["x", "y", "z", "Dx", "Dy", "Dz"];
+
+impl Dofs {
+    /// The node-local coordinate indices (0..6, ascending, no duplicates); the error names the
+    /// list entry that is not a coordinate name or repeats one.
+    pub fn indices(&self) -> Result<Vec<usize>, (usize, String)> {
+        match self {
+            Dofs::Named(DofSelection::All) => Ok((0..6).collect()),
+            Dofs::Named(DofSelection::Position) => Ok((0..3).collect()),
+            Dofs::Named(DofSelection::Gradient) => Ok((3..6).collect()),
+            Dofs::List(v) => {
+                let mut out = Vec::with_capacity(v.len());
+                for (k, name) in v.iter().enumerate() {
+                    let Some(d) = COORDINATE_NAMES.iter().position(|c| c == name) else {
+                        return Err((k, format!("'{name}' is not a coordinate name (x, y, z, Dx, Dy, Dz)")));
+                    };
+                    if out.contains(&d) {
+                        return Err((k, format!("coordinate '{name}' is listed twice")));
+                    }
+                    out.push(d);
+                }
+                if out.is_empty() {
+                    return Err((0, "the list names no coordinate".into()));
+                }
+                out.sort_unstable();
+                Ok(out)
+            }
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -255,7 +296,7 @@ pub enum ConstraintSpec {
         name: Option<String>,
         set: String,
         #[serde(default = "dof_all")]
-        dofs: DofSelection,
+        dofs: Dofs,
     },
     /// Rigid motion of a node set: x = c + p(t) + R(t) (X - c), D = R(t) D0.
     PrescribedMotion {
@@ -263,7 +304,7 @@ pub enum ConstraintSpec {
         name: Option<String>,
         set: String,
         #[serde(default = "dof_all")]
-        dofs: DofSelection,
+        dofs: Dofs,
         /// Rotation centre c (m); default: centroid of the set.
         #[serde(default)]
         center: Option<[f64; 3]>,
@@ -284,6 +325,39 @@ pub enum ConstraintSpec {
         #[serde(default)]
         angle_input: Option<String>,
     },
+    /// A symmetry plane through `point` with normal `normal` (any direction, normalized):
+    /// holds n . (x - X) = 0 and n . D = n . D0 on its nodes, exactly (the constrained
+    /// combination is eliminated).
+    Symmetry {
+        #[serde(default)]
+        name: Option<String>,
+        /// The nodes on the plane; default: every node within `tolerance` of the plane.
+        #[serde(default)]
+        set: Option<String>,
+        /// A point of the plane (m).
+        point: [f64; 3],
+        /// The plane's normal (any non-zero length; normalized).
+        normal: [f64; 3],
+        /// Distance from the plane (m) within which a node is on it; default 1e-6 of the
+        /// mesh's extent.
+        #[serde(default)]
+        tolerance: Option<f64>,
+    },
+}
+
+impl ConstraintSpec {
+    /// The constraint's name: its `name`, else its node set, else `symmetry.<i>` (`i` its
+    /// index in `constraints`).
+    pub fn display_name(&self, i: usize) -> String {
+        match self {
+            ConstraintSpec::Fix { name, set, .. } | ConstraintSpec::PrescribedMotion { name, set, .. } => {
+                name.clone().unwrap_or_else(|| set.clone())
+            }
+            ConstraintSpec::Symmetry { name, set, .. } => {
+                name.clone().or_else(|| set.clone()).unwrap_or_else(|| format!("symmetry.{i}"))
+            }
+        }
+    }
 }
 
 /// A scalar function of time: `constant` (value), `step` (0 before t0, value after), `ramp`
@@ -553,6 +627,19 @@ pub struct StaticSpec {
     /// Smallest load increment the cut-back may reach.
     #[serde(default = "def_min_inc")]
     pub min_increment: f64,
+    /// `nonlinear` (large displacements, load stepping) or `linear` (one solve with the
+    /// tangent at the reference state, loads at full value).
+    #[serde(default)]
+    pub geometry: Geometry,
+}
+
+/// The kinematics of a static analysis.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Geometry {
+    #[default]
+    Nonlinear,
+    Linear,
 }
 
 fn def_load_steps() -> usize {

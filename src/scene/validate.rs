@@ -96,6 +96,11 @@ fn count(path: &str, n: usize, lo: usize, hi: usize) -> Result<(), SceneError> {
     }
 }
 
+/// A `dofs` list names each of `x, y, z, Dx, Dy, Dz` at most once.
+fn dofs_ok(path: &str, dofs: &Dofs) -> Result<(), SceneError> {
+    dofs.indices().map(|_| ()).map_err(|(k, msg)| SceneError::new(&format!("{path}.{k}"), msg))
+}
+
 fn nonzero_vec(path: &str, v: &[f64; 3]) -> Result<(), SceneError> {
     bounded(path, v)?;
     if v.iter().all(|x| *x == 0.0) {
@@ -313,6 +318,19 @@ impl Scene {
     }
 
     /// `s` names a node set of the scene.
+    /// Linear statics solves with the tangent at the reference state: prescribed motions
+    /// (whose nonlinear motion would enter) are refused.
+    fn linear_constraints_ok(&self) -> Result<(), SceneError> {
+        match self.constraints.iter().position(|c| matches!(c, ConstraintSpec::PrescribedMotion { .. })) {
+            Some(i) => Err(SceneError::new(
+                &format!("constraints.{i}.prescribed_motion"),
+                "a linear static analysis (analysis.static.geometry = \"linear\") takes `fix` and \
+                 `symmetry` constraints only: use `fix` for a support that does not move",
+            )),
+            None => Ok(()),
+        }
+    }
+
     fn set_ok(&self, path: &str, s: &str) -> Result<(), SceneError> {
         if self.node_sets.contains_key(s) {
             Ok(())
@@ -331,14 +349,15 @@ impl Scene {
     fn validate_constraints(&self) -> Result<Vec<String>, SceneError> {
         let mut cnames: Vec<String> = Vec::new();
         for (i, c) in self.constraints.iter().enumerate() {
-            let name = match c {
-                ConstraintSpec::Fix { name, set, .. } => {
+            match c {
+                ConstraintSpec::Fix { set, dofs, .. } => {
                     self.set_ok(&format!("constraints.{i}.fix.set"), set)?;
-                    name.clone().unwrap_or_else(|| set.clone())
+                    dofs_ok(&format!("constraints.{i}.fix.dofs"), dofs)?;
                 }
-                ConstraintSpec::PrescribedMotion { name, set, center, translation, rotation_axis, angle, .. } => {
+                ConstraintSpec::PrescribedMotion { set, dofs, center, translation, rotation_axis, angle, .. } => {
                     let p = format!("constraints.{i}.prescribed_motion");
                     self.set_ok(&format!("{p}.set"), set)?;
+                    dofs_ok(&format!("{p}.dofs"), dofs)?;
                     if let Some(c) = center {
                         bounded(&format!("{p}.center"), c)?;
                     }
@@ -351,9 +370,20 @@ impl Scene {
                     if let Some(a) = angle {
                         check_profile(&format!("{p}.angle"), a)?;
                     }
-                    name.clone().unwrap_or_else(|| set.clone())
                 }
-            };
+                ConstraintSpec::Symmetry { set, point, normal, tolerance, .. } => {
+                    let p = format!("constraints.{i}.symmetry");
+                    if let Some(set) = set {
+                        self.set_ok(&format!("{p}.set"), set)?;
+                    }
+                    bounded(&format!("{p}.point"), point)?;
+                    nonzero_vec(&format!("{p}.normal"), normal)?;
+                    if let Some(t) = tolerance {
+                        positive(&format!("{p}.tolerance"), *t)?;
+                    }
+                }
+            }
+            let name = c.display_name(i);
             if cnames.contains(&name) {
                 return Err(SceneError::new(
                     &format!("constraints.{i}"),
@@ -491,6 +521,9 @@ impl Scene {
                 count("analysis.static.max_iterations", s.max_iterations, 1, 1000)?;
                 positive("analysis.static.tolerance", s.tolerance)?;
                 positive("analysis.static.min_increment", s.min_increment)?;
+                if s.geometry == Geometry::Linear {
+                    self.linear_constraints_ok()?;
+                }
             }
         }
         Ok(())
