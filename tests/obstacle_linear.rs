@@ -14,7 +14,6 @@ fn pinched(n: usize, sets: &[&str], scale: f64) -> f64 {
     let steps = sim.solve_static(|_, _| {}).unwrap();
     assert_eq!(steps.len(), 1);
     let o = sim.outputs();
-    // the diaphragm and the plane through the axis carry the quarter load
     // the diaphragm and the plane through the axis carry the quarter load: measured to
     // 2.7e-6 of it (7e-7 on 32 x 32), the accuracy of the solve on this thin shell (R/t =
     // 100): the nonlinear Newton stalls at the same level
