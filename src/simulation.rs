@@ -147,12 +147,17 @@ impl Simulation {
             return Err(SolveError::WrongAnalysis("solve_static() needs a static analysis"));
         };
         st.start(&mut self.state);
+        let stop = st.stop_output();
         let mut steps = Vec::new();
         loop {
             let (Analyses::Static(st), mut cx) = self.split() else { unreachable!("checked above") };
             let Some(step) = st.next_increment(&mut cx)? else { break };
             on_step(self, &step);
             steps.push(step);
+            // an arc-length path stops where a named output reaches its target
+            if stop.is_some_and(|(i, v)| self.output(i).abs() >= v) {
+                break;
+            }
         }
         Ok(steps)
     }

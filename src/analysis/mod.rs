@@ -5,6 +5,7 @@
 
 pub(crate) mod hht;
 pub(crate) mod newton;
+pub(crate) mod path;
 pub(crate) mod statics;
 
 use crate::assembly::{AssemblyError, LoadPoint};

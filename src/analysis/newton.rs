@@ -30,6 +30,19 @@ pub(crate) trait NewtonSystem {
     /// norm of the residual the correction was computed from.
     fn correct(&mut self, du: &[f64], residual: f64) -> Result<bool, AttemptError>;
 
+    /// Whether the system has a second right-hand side ([`NewtonSystem::second_rhs`]).
+    const SECOND_RHS: bool = false;
+
+    /// A second right-hand side solved with the same factorization in every iteration (path
+    /// following: the tangent response to the reference load), written into `rhs2`.
+    fn second_rhs(&mut self, _rhs2: &mut [f64]) {}
+
+    /// Applies the correction from both solutions (called instead of
+    /// [`NewtonSystem::correct`] when [`NewtonSystem::second_rhs`] gave one).
+    fn correct_two(&mut self, du: &[f64], _du2: &[f64], residual: f64) -> Result<bool, AttemptError> {
+        self.correct(du, residual)
+    }
+
     /// The failure reported when the linear solve gives non-finite values.
     fn singular(&self) -> AttemptError {
         AttemptError::Linear(LinearError::NonFiniteSolution)
@@ -57,13 +70,15 @@ pub(crate) struct NewtonSettings {
 pub(crate) struct Newton {
     pub lin: LinearSolver,
     rhs: Vec<f64>,
+    /// The second right-hand side (sized on first use).
+    rhs2: Vec<f64>,
     /// The tag of the factorization held by `lin` (None: none, or not of a Newton matrix).
     kept: Option<f64>,
 }
 
 impl Newton {
     pub fn new(lin: LinearSolver, n: usize) -> Newton {
-        Newton { lin, rhs: vec![0.0; n], kept: None }
+        Newton { lin, rhs: vec![0.0; n], rhs2: Vec::new(), kept: None }
     }
 
     /// Whether a Newton matrix factorization is kept.
@@ -138,7 +153,22 @@ impl Newton {
                 return Err(sys.singular());
             }
             stats.newton_iterations += 1;
-            if sys.correct(&self.rhs, norm)? {
+            let converged = if S::SECOND_RHS {
+                if self.rhs2.len() != self.rhs.len() {
+                    self.rhs2.resize(self.rhs.len(), 0.0);
+                }
+                sys.second_rhs(&mut self.rhs2);
+                let t_s = Instant::now();
+                let solved = self.lin.solve(&mut self.rhs2);
+                stats.time_solve += t_s.elapsed().as_secs_f64();
+                if solved.is_err() {
+                    return Err(sys.singular());
+                }
+                sys.correct_two(&self.rhs, &self.rhs2, norm)?
+            } else {
+                sys.correct(&self.rhs, norm)?
+            };
+            if converged {
                 return Ok(it + 1);
             }
         }

@@ -46,6 +46,8 @@ pub(crate) struct Statics {
     /// The converged load factor and the next increment.
     lambda: f64,
     increment: f64,
+    /// Arc-length control instead of load stepping.
+    arc: Option<super::path::ArcLength>,
 }
 
 impl Statics {
@@ -53,7 +55,6 @@ impl Statics {
         let ndof = model.ndof();
         let reference = model.reference_state();
         Ok(Statics {
-            settings,
             forces: Forces::new(ndof)?,
             target: try_copy(&reference, "load stepping vectors")?,
             start_x: try_copy(&reference, "load stepping vectors")?,
@@ -65,6 +66,11 @@ impl Statics {
             backup: template.try_clone()?,
             lambda: 0.0,
             increment: 0.0,
+            arc: match &settings.arc_length {
+                Some(a) => Some(super::path::ArcLength::new(a.clone(), model)?),
+                None => None,
+            },
+            settings,
         })
     }
 
@@ -91,6 +97,14 @@ impl Statics {
         self.lambda = 0.0;
         self.increment = self.nominal_increment();
         state.t = 0.0;
+        if let Some(a) = &mut self.arc {
+            a.start();
+        }
+    }
+
+    /// The output index and magnitude at which an arc-length path stops.
+    pub fn stop_output(&self) -> Option<(usize, f64)> {
+        self.settings.arc_length.as_ref().and_then(|a| a.stop)
     }
 
     /// Starts a continuation from the current state (an equilibrium of the previous loads and
@@ -114,6 +128,15 @@ impl Statics {
     pub fn next_increment(&mut self, cx: &mut Context) -> Result<Option<StaticStep>, SolveError> {
         if self.settings.geometry == Geometry::Linear {
             return self.linear(cx);
+        }
+        if let Some(arc) = &mut self.arc {
+            let bufs = (&mut self.forces, &mut self.backup, &self.zero_v[..], self.length);
+            let step = arc.next(cx, &self.settings, bufs)?;
+            return Ok(step.map(|s| StaticStep {
+                load_factor: s.load_factor,
+                iterations: s.iterations,
+                residuals: cx.stats.last_residuals.clone(),
+            }));
         }
         let nominal = self.nominal_increment();
         while self.lambda < 1.0 - 1e-14 {

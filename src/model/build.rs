@@ -142,7 +142,15 @@ impl Model {
         }
         let springs = build_springs(scene, &mesh, &node_sets);
         let outputs = build_outputs(scene, &node_sets, &map.constraints)?;
-        let analysis = Analysis::from(&scene.analysis);
+        let mut analysis = Analysis::from(&scene.analysis);
+        if let (Analysis::Static(st), crate::scene::AnalysisSpec::Static(spec)) = (&mut analysis, &scene.analysis) {
+            if let (Some(a), Some(name)) = (&mut st.arc_length, &spec.arc_length.stop_output) {
+                // validation has checked the name
+                if let (Some(stop), Some(i)) = (&mut a.stop, outputs.iter().position(|o| &o.name == name)) {
+                    stop.0 = i;
+                }
+            }
+        }
         match analysis {
             Analysis::Static(_) => check_held(&mesh, &map.held, &springs)?,
             Analysis::Dynamic(_) => oblique_planes_static(scene, &map)?,

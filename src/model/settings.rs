@@ -97,6 +97,23 @@ pub struct StaticSettings {
     pub min_increment: f64,
     /// Large displacements (load stepping) or the linear solve at the reference state.
     pub geometry: Geometry,
+    /// Arc-length path following instead of load stepping.
+    pub arc_length: Option<ArcLengthSettings>,
+}
+
+/// Arc-length path following (Crisfield): the first arc length is the first load increment's;
+/// it adapts by sqrt(desired / iterations), between `min_increment` and `max_ratio` times the
+/// first, and halves on failure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArcLengthSettings {
+    /// The weight of the load term: 0 cylindrical, 1 spherical.
+    pub psi: f64,
+    pub desired_iterations: usize,
+    pub max_ratio: f64,
+    pub max_increments: usize,
+    pub max_load_factor: f64,
+    /// Output index and the magnitude at which the path stops.
+    pub stop: Option<(usize, f64)>,
 }
 
 /// The kinematics of a static analysis.
@@ -175,6 +192,18 @@ impl From<&scene::AnalysisSpec> for Analysis {
                     scene::Geometry::Nonlinear => Geometry::Nonlinear,
                     scene::Geometry::Linear => Geometry::Linear,
                 },
+                arc_length: (s.control == scene::Control::ArcLength).then(|| ArcLengthSettings {
+                    psi: match s.arc_length.constraint {
+                        scene::ArcConstraint::Cylindrical => 0.0,
+                        scene::ArcConstraint::Spherical => 1.0,
+                    },
+                    desired_iterations: s.arc_length.desired_iterations,
+                    max_ratio: s.arc_length.max_ratio,
+                    max_increments: s.arc_length.max_increments,
+                    max_load_factor: s.arc_length.max_load_factor,
+                    // the output index is resolved by the model builder
+                    stop: s.arc_length.stop_value.map(|v| (usize::MAX, v.abs())),
+                }),
             }),
         }
     }

@@ -631,6 +631,82 @@ pub struct StaticSpec {
     /// tangent at the reference state, loads at full value).
     #[serde(default)]
     pub geometry: Geometry,
+    /// How the path is followed: `load` (the load factor stepped, as above) or `arc_length`.
+    #[serde(default)]
+    pub control: Control,
+    /// Settings of `control: arc_length`.
+    #[serde(default)]
+    pub arc_length: ArcLengthSpec,
+}
+
+/// The path-following control of a nonlinear static analysis.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Control {
+    #[default]
+    Load,
+    ArcLength,
+}
+
+/// The arc-length constraint's form.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ArcConstraint {
+    /// |du|^2 = dl^2 (Crisfield's cylindrical arc length).
+    #[default]
+    Cylindrical,
+    /// |du|^2 + dlambda^2 |f|^2 = dl^2 (spherical).
+    Spherical,
+}
+
+/// Arc-length settings: the first increment is the load-factor increment 1/`load_steps` turned
+/// into an arc length; it adapts by sqrt(desired_iterations / iterations) within
+/// [`min_increment`, `max_ratio`] times the first, and is halved on failure.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ArcLengthSpec {
+    #[serde(default)]
+    pub constraint: ArcConstraint,
+    #[serde(default = "def_desired")]
+    pub desired_iterations: usize,
+    /// The largest arc length as a multiple of the first.
+    #[serde(default = "def_max_ratio")]
+    pub max_ratio: f64,
+    /// Stop after this many increments.
+    #[serde(default = "def_max_increments")]
+    pub max_increments: usize,
+    /// Stop once the load factor reaches this value (after passing any limit points).
+    #[serde(default = "one")]
+    pub max_load_factor: f64,
+    /// Stop once this output (by name) reaches `stop_value` in magnitude.
+    #[serde(default)]
+    pub stop_output: Option<String>,
+    #[serde(default)]
+    pub stop_value: Option<f64>,
+}
+
+impl Default for ArcLengthSpec {
+    fn default() -> Self {
+        ArcLengthSpec {
+            constraint: ArcConstraint::Cylindrical,
+            desired_iterations: def_desired(),
+            max_ratio: def_max_ratio(),
+            max_increments: def_max_increments(),
+            max_load_factor: 1.0,
+            stop_output: None,
+            stop_value: None,
+        }
+    }
+}
+
+fn def_desired() -> usize {
+    5
+}
+fn def_max_ratio() -> f64 {
+    10.0
+}
+fn def_max_increments() -> usize {
+    500
 }
 
 /// The kinematics of a static analysis.

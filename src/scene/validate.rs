@@ -318,6 +318,44 @@ impl Scene {
     }
 
     /// `s` names a node set of the scene.
+    /// Arc length: positive settings, a named stop output, no prescribed motion (the path's
+    /// parameter is the load factor), nonlinear geometry.
+    fn arc_length_ok(&self, s: &StaticSpec) -> Result<(), SceneError> {
+        let p = "analysis.static.arc_length";
+        if s.geometry == Geometry::Linear {
+            return Err(SceneError::new(
+                "analysis.static.control",
+                "arc length follows a nonlinear path: it needs `geometry: nonlinear`",
+            ));
+        }
+        count(&format!("{p}.desired_iterations"), s.arc_length.desired_iterations, 1, 1000)?;
+        count(&format!("{p}.max_increments"), s.arc_length.max_increments, 1, 1_000_000)?;
+        positive(&format!("{p}.max_ratio"), s.arc_length.max_ratio)?;
+        positive(&format!("{p}.max_load_factor"), s.arc_length.max_load_factor)?;
+        match (&s.arc_length.stop_output, s.arc_length.stop_value) {
+            (Some(name), Some(v)) => {
+                if !self.outputs.iter().any(|o| &o.name == name) {
+                    return Err(SceneError::new(&format!("{p}.stop_output"), format!("no output is named '{name}'")));
+                }
+                positive(&format!("{p}.stop_value"), v.abs())?;
+            }
+            (None, None) => {}
+            (Some(_), None) => {
+                return Err(SceneError::new(&format!("{p}.stop_value"), "`stop_output` needs a `stop_value`"))
+            }
+            (None, Some(_)) => {
+                return Err(SceneError::new(&format!("{p}.stop_output"), "`stop_value` needs a `stop_output`"))
+            }
+        }
+        match self.constraints.iter().position(|c| matches!(c, ConstraintSpec::PrescribedMotion { .. })) {
+            Some(i) => Err(SceneError::new(
+                &format!("constraints.{i}.prescribed_motion"),
+                "arc-length control scales the loads only: prescribed motions are not supported with it",
+            )),
+            None => Ok(()),
+        }
+    }
+
     /// Linear statics solves with the tangent at the reference state: prescribed motions
     /// (whose nonlinear motion would enter) are refused.
     fn linear_constraints_ok(&self) -> Result<(), SceneError> {
@@ -523,6 +561,9 @@ impl Scene {
                 positive("analysis.static.min_increment", s.min_increment)?;
                 if s.geometry == Geometry::Linear {
                     self.linear_constraints_ok()?;
+                }
+                if s.control == Control::ArcLength {
+                    self.arc_length_ok(s)?;
                 }
             }
         }
