@@ -1,0 +1,84 @@
+//! Arc-length path following: the snapping roof of Sze et al. (2004) past its limit point
+//! and minimum to the end of the published curve (h = 12.7), and through its snap-back
+//! (h = 6.35), on the quarter models with two symmetry planes.
+
+mod common;
+use ancf_shell::Simulation;
+use common::*;
+
+/// The path (load factor, centre deflection) of a bundled roof scene.
+fn path(name: &str, sets: &[&str]) -> (Vec<(f64, f64)>, Simulation) {
+    let mut sim = Simulation::new(&scene(name, sets)).unwrap();
+    let mut rows = Vec::new();
+    sim.solve_static(|s, st| rows.push((st.load_factor, s.output(0)))).unwrap_or_else(|e| panic!("{e}"));
+    (rows, sim)
+}
+
+/// The vertex of the parabola through three consecutive points, in the increment index:
+/// (load factor, deflection) at the extremum of the load factor.
+fn vertex(r: &[(f64, f64)], i: usize) -> (f64, f64) {
+    let (a, b, c) = (r[i - 1], r[i], r[i + 1]);
+    // lambda(s) = b + s (c - a)/2 + s^2 (a - 2b + c)/2, s in [-1, 1]
+    let (d1, d2) = (0.5 * (c.0 - a.0), 0.5 * (a.0 - 2.0 * b.0 + c.0));
+    let s = -d1 / (2.0 * d2);
+    let w = b.1 + s * 0.5 * (c.1 - a.1) + s * s * 0.5 * (a.1 - 2.0 * b.1 + c.1);
+    (b.0 + s * d1 + s * s * d2, w)
+}
+
+/// The first limit point (maximum of the load factor), the first minimum after it, and the
+/// load factor where the deflection reaches `w_end` after the minimum.
+fn landmarks(r: &[(f64, f64)], w_end: f64) -> ((f64, f64), (f64, f64), f64) {
+    let imax = (1..r.len() - 1).find(|&i| r[i].0 > r[i - 1].0 && r[i].0 >= r[i + 1].0).expect("a limit point");
+    let imin = (imax + 1..r.len() - 1).find(|&i| r[i].0 < r[i - 1].0 && r[i].0 <= r[i + 1].0).expect("a minimum");
+    let k = (imin..r.len() - 1).find(|&k| r[k].1 <= w_end && r[k + 1].1 >= w_end).expect("the end of the curve");
+    let f = (w_end - r[k].1) / (r[k + 1].1 - r[k].1);
+    (vertex(r, imax), vertex(r, imin), r[k].0 + f * (r[k + 1].0 - r[k].0))
+}
+
+struct Published {
+    limit: (f64, f64),
+    minimum: (f64, f64),
+    end: (f64, f64),
+}
+
+fn check_roof(name: &str, sets: &[&str], p: &Published, tol: (f64, f64, f64)) {
+    let (rows, sim) = path(name, sets);
+    let (lim, min, end) = landmarks(&rows, p.end.1);
+    let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
+    eprintln!(
+        "{name} {sets:?}: {} increments, {} Newton iterations, {} cut-backs\n  limit {:.4} at {:.3} ({:+.2} %, {:+.2} %)\n  \
+         minimum {:.4} at {:.3} ({:+.2} %, {:+.2} %)\n  end: {:.4} at {:.3} ({:+.2} %)",
+        sim.stats.steps,
+        sim.stats.newton_iterations,
+        sim.stats.cutbacks,
+        lim.0,
+        lim.1,
+        pct(lim.0, p.limit.0),
+        pct(lim.1, p.limit.1),
+        min.0,
+        min.1,
+        pct(min.0, p.minimum.0),
+        pct(min.1, p.minimum.1),
+        end,
+        p.end.1,
+        pct(end, p.end.0)
+    );
+    assert!(pct(lim.0, p.limit.0).abs() < tol.0, "limit load {lim:?}");
+    assert!(pct(lim.1, p.limit.1).abs() < tol.1, "deflection at the limit {lim:?}");
+    assert!((min.0 - p.minimum.0).abs() < tol.2 * 0.01 * p.limit.0, "minimum {min:?}");
+    assert!(pct(end, p.end.0).abs() < tol.2, "end {end}");
+    // the path reached the end of the published curve
+    assert!(rows.last().unwrap().1 >= p.end.1);
+}
+
+#[test]
+fn roof_passes_its_limit_point_and_minimum_to_the_end() {
+    let p = Published { limit: (0.7421, 11.293), minimum: (0.1729, 19.852), end: (1.0835, 29.374) };
+    check_roof("snapping_roof.json", &[], &p, (1.0, 5.0, 3.0));
+}
+
+#[test]
+fn thin_roof_snaps_back_to_the_end() {
+    let p = Published { limit: (0.1953, 12.892), minimum: (-0.1288, 15.778), end: (1.0313, 38.450) };
+    check_roof("snapping_roof_thin.json", &[], &p, (1.0, 4.0, 4.0));
+}
