@@ -82,3 +82,54 @@ fn thin_roof_snaps_back_to_the_end() {
     let p = Published { limit: (0.1953, 12.892), minimum: (-0.1288, 15.778), end: (1.0313, 38.450) };
     check_roof("snapping_roof_thin.json", &[], &p, (1.0, 4.0, 4.0));
 }
+
+/// A cantilever strip (nu = 0) under an end moment M curls into a circular arc of curvature
+/// M / EI: the tip at (sin(k L) / k, (1 - cos(k L)) / k) from the clamp. Arc length to half a
+/// circle, every converged point against the closed form.
+#[test]
+fn arc_length_follows_the_elastica_of_an_end_moment() {
+    let e16 = elastica(16);
+    let e32 = elastica(32);
+    eprintln!("elastica worst tip error: 16 elements {e16:.2e} L, 32 elements {e32:.2e} L, ratio {:.2}", e16 / e32);
+    // the path's points lie on the closed form up to the discretization, which shrinks
+    // nearly at second order (measured 7.9e-3 and 2.4e-3 L, ratio 3.26)
+    assert!(e32 < 3e-3, "{e32:e}");
+    assert!(e16 / e32 > 3.0, "order: {e16:e} / {e32:e}");
+}
+
+/// The worst distance (relative to L) of the converged tip positions from the closed form.
+fn elastica(nx: usize) -> f64 {
+    let (l, b, t, e) = (1.0, 0.1, 0.01, 1.0e7);
+    let ei = e * b * t * t * t / 12.0;
+    let m = std::f64::consts::PI * ei / l;
+    let tip: Vec<usize> = vec![nx, 2 * nx + 1];
+    let clamp: Vec<usize> = vec![0, nx + 1];
+    let v = serde_json::json!({
+        "mesh": { "plate": { "length_x": l, "length_y": b, "nx": nx, "ny": 1 } },
+        "materials": { "m": { "isotropic": { "E": e, "nu": 0.0, "rho": 1.0 } } },
+        "layers": [ { "material": "m", "thickness": t } ],
+        "node_sets": { "clamp": { "indices": clamp }, "tip": { "indices": tip }, "tip0": { "indices": [nx] } },
+        "constraints": [ { "fix": { "set": "clamp" } } ],
+        "loads": [ { "nodal_moment": { "set": "tip", "moment": [0.0, -0.5 * m, 0.0] } } ],
+        "outputs": [
+            { "name": "ux", "quantity": "displacement", "set": "tip0", "component": "x" },
+            { "name": "uz", "quantity": "displacement", "set": "tip0", "component": "z" }
+        ],
+        "analysis": { "static": { "control": "arc_length", "load_steps": 10, "tolerance": 1e-11,
+                                  "arc_length": { "max_load_factor": 1.0 } } }
+    });
+    let mut sim = Simulation::new(&ancf_shell::Scene::from_value(v).unwrap()).unwrap();
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    sim.solve_static(|s, st| {
+        let k = st.load_factor * m / ei;
+        let (x, z) = ((k * l).sin() / k - l, (1.0 - (k * l).cos()) / k);
+        let err = ((s.output(0) - x).powi(2) + (s.output(1) - z).powi(2)).sqrt() / l;
+        worst = worst.max(err);
+        n += 1;
+    })
+    .unwrap();
+    eprintln!("elastica, {nx} elements: {n} points up to load factor {:.4}", sim.time());
+    assert!(sim.time() >= 1.0 && n >= 5);
+    worst
+}
