@@ -7,6 +7,9 @@ use crate::simulation::{Simulation, SolveError};
 #[derive(Clone, Debug)]
 pub struct RunResult {
     pub names: Vec<String>,
+    /// The name of the first column: `time` (dynamics and load-stepped statics, whose time is
+    /// the load factor) or `load_factor` (arc length, where it goes up and down).
+    pub column: &'static str,
     /// (time or load factor, outputs)
     pub rows: Vec<(f64, Vec<f64>)>,
     pub wall_seconds: f64,
@@ -47,5 +50,6 @@ pub fn run(sim: &mut Simulation, mut progress: impl FnMut(f64)) -> Result<RunRes
     } else {
         sim.solve_static(|s, st| rows.push((st.load_factor, s.outputs())))?;
     }
-    Ok(RunResult { names, rows, wall_seconds: start.elapsed().as_secs_f64(), cpu_seconds: thread_cpu_seconds() - cpu0 })
+    let column = if sim.is_path_following() { "load_factor" } else { "time" };
+    Ok(RunResult { names, column, rows, wall_seconds: start.elapsed().as_secs_f64(), cpu_seconds: thread_cpu_seconds() - cpu0 })
 }

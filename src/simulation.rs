@@ -184,6 +184,12 @@ impl Simulation {
         Ok(steps)
     }
 
+    /// Whether the static analysis follows its path by arc length (the load factor is then
+    /// an unknown that may fall as well as rise).
+    pub fn is_path_following(&self) -> bool {
+        matches!(&self.analysis, Analyses::Static(st) if st.settings.arc_length.is_some())
+    }
+
     /// Output names in the scene's order.
     pub fn output_names(&self) -> Vec<String> {
         self.model.outputs.iter().map(|o| o.name.clone()).collect()

@@ -9,8 +9,14 @@ use std::io::Write;
 
 /// Writes `time,<names>` and the rows as CSV into `out`.
 pub fn write_csv<W: Write>(out: W, names: &[String], rows: &[(f64, Vec<f64>)]) -> csv::Result<()> {
+    write_csv_with(out, "time", names, rows)
+}
+
+/// Writes `<first>,<names>` and the rows as CSV into `out` (`load_factor` first for an
+/// arc-length path).
+pub fn write_csv_with<W: Write>(out: W, first: &str, names: &[String], rows: &[(f64, Vec<f64>)]) -> csv::Result<()> {
     let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(out);
-    w.write_record(std::iter::once("time").chain(names.iter().map(String::as_str)))?;
+    w.write_record(std::iter::once(first).chain(names.iter().map(String::as_str)))?;
     for (t, values) in rows {
         w.write_record(std::iter::once(*t).chain(values.iter().copied()).map(|x| format!("{x:e}")))?;
     }
