@@ -133,3 +133,57 @@ fn elastica(nx: usize) -> f64 {
     assert!(sim.time() >= 1.0 && n >= 5);
     worst
 }
+
+/// The pull-out cylinder (Sze et al. 2004, 3.5) on its 1/8 model with three symmetry planes:
+/// arc length through the snap between P/Pmax 0.50 and 0.525; W_A, -U_B, -U_C against the
+/// published table on both sides of the snap and at P = Pmax.
+#[test]
+fn pullout_cylinder_snaps_and_reaches_the_published_end() {
+    let mut sim = Simulation::new(&scene("pullout_cylinder.json", &[])).unwrap();
+    let mut rows: Vec<(f64, [f64; 3])> = Vec::new();
+    sim.solve_static(|s, st| rows.push((st.load_factor, [-s.output(0), -s.output(1), -s.output(2)]))).unwrap();
+    // (P/Pmax, W_A, -U_B, -U_C)
+    let table = [
+        (0.05, 1.260, 1.471, 1.493),
+        (0.10, 1.707, 2.217, 2.293),
+        (0.20, 2.079, 2.904, 3.106),
+        (0.30, 2.257, 3.227, 3.452),
+        (0.40, 2.376, 3.443, 3.632),
+        (0.60, 2.618, 4.274, 3.452),
+        (0.80, 2.710, 4.455, 3.332),
+        (1.00, 2.768, 4.551, 3.269),
+    ];
+    // the snap: within P/Pmax 0.46..0.53 the path covers a large part of -U_B's rise while
+    // -U_C turns back (the arc length follows it continuously)
+    let snap: Vec<_> = rows.iter().filter(|r| (0.46..=0.53).contains(&r.0)).collect();
+    let ub = |r: &&(f64, [f64; 3])| r.1[1];
+    let rise = snap.iter().map(ub).fold(f64::MIN, f64::max) - snap.iter().map(ub).fold(f64::MAX, f64::min);
+    eprintln!(
+        "pull-out: {} increments, {} Newton iterations; {} points in P/Pmax 0.46..0.53, -U_B rises {rise:.3} there",
+        sim.stats.steps,
+        sim.stats.newton_iterations,
+        snap.len()
+    );
+    assert!(snap.len() >= 2 && rise > 0.3, "no snap: {snap:?}");
+    assert!(snap[snap.len() - 1].1[2] < snap[0].1[2], "-U_C turns back: {snap:?}");
+    let mut worst = 0.0f64;
+    for (lf, wa, ub, uc) in table {
+        let i = rows.iter().position(|r| r.0 >= lf).expect("the load factor is reached");
+        let (a, b) = (rows[i - 1], rows[i]);
+        let f = (lf - a.0) / (b.0 - a.0);
+        let at = |c: usize| a.1[c] + f * (b.1[c] - a.1[c]);
+        let errs = [at(0) / wa - 1.0, at(1) / ub - 1.0, at(2) / uc - 1.0];
+        eprintln!(
+            "  {lf:.2}: W_A {:.3} ({:+.2} %), -U_B {:.3} ({:+.2} %), -U_C {:.3} ({:+.2} %)",
+            at(0),
+            100.0 * errs[0],
+            at(1),
+            100.0 * errs[1],
+            at(2),
+            100.0 * errs[2]
+        );
+        worst = errs.iter().fold(worst, |w, e| w.max(e.abs()));
+    }
+    // measured: 1.08 % at worst (-U_B at 0.60)
+    assert!(worst < 0.015, "worst {worst:e}");
+}
