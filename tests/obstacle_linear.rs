@@ -52,3 +52,29 @@ fn linear_statics_is_the_small_load_limit_of_the_nonlinear_solve() {
     eprintln!("linear {lin:e}, nonlinear at 1/1000 load x 1000 {:e}: {rel:.2e}", non * 1000.0);
     assert!(rel < 1e-6, "{rel:e}");
 }
+
+/// The twisted beam (MacNeal & Harder 1985), linear: tip deflection along a unit in-plane and
+/// a unit out-of-plane load against 5.424e-3 and 1.754e-3.
+#[test]
+fn twisted_beam_tip_deflections() {
+    let mut sim = Simulation::new(&scene("twisted_beam.json", &[])).unwrap();
+    sim.solve_static(|_, _| {}).unwrap();
+    let (uy, uz, fz) = (sim.output(0), sim.output(1), sim.output(2));
+    let inplane = uz / 5.424e-3 - 1.0;
+    assert!((fz + 1.0).abs() < 1e-6, "the clamp carries the unit load: {fz}");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("fmu/scenes/twisted_beam.json")).unwrap()).unwrap();
+    v["loads"][0]["nodal_force"]["force"] = serde_json::json!([0.0, 0.125, 0.0]);
+    v["loads"][1]["nodal_force"]["force"] = serde_json::json!([0.0, 0.25, 0.0]);
+    let mut out = Simulation::new(&ancf_shell::Scene::from_value(v).unwrap()).unwrap();
+    out.solve_static(|_, _| {}).unwrap();
+    let outplane = out.output(0) / 1.754e-3 - 1.0;
+    eprintln!(
+        "twisted beam 24 x 4: in-plane {uz:.4e} ({:+.2} %, cross {uy:.2e}), out-of-plane {:.4e} ({:+.2} %)",
+        100.0 * inplane,
+        out.output(0),
+        100.0 * outplane
+    );
+    // measured -0.27 % and -0.63 %
+    assert!(inplane.abs() < 0.01 && outplane.abs() < 0.01, "{inplane} {outplane}");
+}
