@@ -51,5 +51,11 @@ pub fn run(sim: &mut Simulation, mut progress: impl FnMut(f64)) -> Result<RunRes
         sim.solve_static(|s, st| rows.push((st.load_factor, s.outputs())))?;
     }
     let column = if sim.is_path_following() { "load_factor" } else { "time" };
-    Ok(RunResult { names, column, rows, wall_seconds: start.elapsed().as_secs_f64(), cpu_seconds: thread_cpu_seconds() - cpu0 })
+    Ok(RunResult {
+        names,
+        column,
+        rows,
+        wall_seconds: start.elapsed().as_secs_f64(),
+        cpu_seconds: thread_cpu_seconds() - cpu0,
+    })
 }

@@ -199,7 +199,7 @@ impl PathSystem<'_, '_> {
             2.0 * (du.iter().zip(dur).zip(dut).map(|((d, r), t)| (d + r) * t).sum::<f64>() + psi2 * self.dlam * fn2);
         let c = w + psi2 * self.dlam * self.dlam * fn2 - arc * arc;
         let disc = b * b - 4.0 * a * c;
-        if !(disc >= 0.0) || a <= 0.0 {
+        if disc.is_nan() || disc < 0.0 || a <= 0.0 {
             return Err(AttemptError::Diverged("the arc-length constraint has no real root".into()));
         }
         let q = -0.5 * (b + b.signum() * disc.sqrt());

@@ -169,7 +169,8 @@ fn cmd_run(args: &RunArgs) -> ExitCode {
 /// Writes the rows of a run as CSV.
 fn write_csv(path: &Path, res: &RunResult) -> Result<(), String> {
     let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
-    ancf_shell_tools::output::write_csv_with(std::io::BufWriter::new(file), res.column, &res.names, &res.rows).map_err(|e| e.to_string())
+    ancf_shell_tools::output::write_csv_with(std::io::BufWriter::new(file), res.column, &res.names, &res.rows)
+        .map_err(|e| e.to_string())
 }
 
 /// Prints the size, the solver counters, the times and the final outputs of a run.
