@@ -187,3 +187,20 @@ fn pullout_cylinder_snaps_and_reaches_the_published_end() {
     // measured: 1.08 % at worst (-U_B at 0.60)
     assert!(worst < 0.015, "worst {worst:e}");
 }
+
+#[test]
+fn arc_length_errors_name_the_field() {
+    let p = root().join("fmu/scenes/snapping_roof.json");
+    let cases: [(&[&str], &str); 4] = [
+        (&["analysis.static.arc_length.stop_output=nope"], "analysis.static.arc_length.stop_output"),
+        (&["analysis.static.geometry=linear"], "analysis.static.control"),
+        (&["analysis.static.arc_length.desired_iterations=0"], "analysis.static.arc_length.desired_iterations"),
+        (&[r#"loads.0.nodal_force.inputs=[null, null, "p"]"#], "does not take FMU inputs"),
+    ];
+    for (sets, want) in cases {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let err = ancf_shell::Scene::load(&p, &sets).err().expect("refused").to_string();
+        eprintln!("{err}");
+        assert!(err.contains(want), "want '{want}' in: {err}");
+    }
+}

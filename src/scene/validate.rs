@@ -347,6 +347,20 @@ impl Scene {
                 return Err(SceneError::new(&format!("{p}.stop_output"), "`stop_value` needs a `stop_output`"))
             }
         }
+        // FMU inputs change loads between solves, which a re-solve follows by load stepping
+        let with_inputs = self.loads.iter().position(|l| match l {
+            LoadSpec::NodalForce { inputs, .. } | LoadSpec::NodalMoment { inputs, .. } => {
+                inputs.as_ref().is_some_and(|v| v.iter().any(Option::is_some))
+            }
+            _ => false,
+        });
+        if let Some(i) = with_inputs {
+            return Err(SceneError::new(
+                &format!("loads.{i}"),
+                "arc-length control does not take FMU inputs (a re-solve after an input change follows the \
+                 loads by load stepping): use `control: load`, or drop the load's `inputs`",
+            ));
+        }
         match self.constraints.iter().position(|c| matches!(c, ConstraintSpec::PrescribedMotion { .. })) {
             Some(i) => Err(SceneError::new(
                 &format!("constraints.{i}.prescribed_motion"),
