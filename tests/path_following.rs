@@ -199,7 +199,7 @@ fn arc_length_errors_name_the_field() {
     ];
     for (sets, want) in cases {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let err = ancf_shell::Scene::load(&p, &sets).err().expect("refused").to_string();
+        let err = ancf_shell::Scene::load(&p, &sets).expect_err("refused").to_string();
         eprintln!("{err}");
         assert!(err.contains(want), "want '{want}' in: {err}");
     }
