@@ -26,6 +26,8 @@ ROOF = {  # (P/Pmax, -W_C)
     "snapping_roof_thin": [(0.0517, 1.846), (0.1583, 8.257), (0.1953, 12.892), (0.1806, 15.050), (0.0923, 16.602),
                            (0.0083, 17.008), (-0.0622, 15.780), (-0.1142, 14.451), (-0.1288, 15.778),
                            (-0.1055, 19.817), (-0.0006, 24.824), (0.3559, 31.720), (1.0313, 38.450)],
+    # [0/90/0], 0 along the straight edges: the limit point, the minimum and the end
+    "snapping_roof_laminate": [(0.3618, 9.884), (-0.0504, 19.024), (1.0192, 33.748)],
 }
 PULLOUT = [(0.05, 1.260, 1.471, 1.493), (0.10, 1.707, 2.217, 2.293), (0.20, 2.079, 2.904, 3.106),
            (0.30, 2.257, 3.227, 3.452), (0.40, 2.376, 3.443, 3.632), (0.50, 2.473, 3.653, 3.718),
@@ -78,4 +80,5 @@ def pullout():
 
 roof("snapping_roof", "Hinged cylindrical roof, h = 12.7 (Sze 3.8)")
 roof("snapping_roof_thin", "Hinged cylindrical roof, h = 6.35 (Sze 3.8): snap-back")
+roof("snapping_roof_laminate", "Hinged roof, laminated [0/90/0], h = 12.7 (Sze 3.8)")
 pullout()

@@ -204,3 +204,9 @@ fn arc_length_errors_name_the_field() {
         assert!(err.contains(want), "want '{want}' in: {err}");
     }
 }
+
+#[test]
+fn laminated_roof_passes_its_limit_point_to_the_end() {
+    let p = Published { limit: (0.3618, 9.884), minimum: (-0.0504, 19.024), end: (1.0192, 33.748) };
+    check_roof("snapping_roof_laminate.json", &[], &p, (1.0, 2.0, 3.0));
+}
