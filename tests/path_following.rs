@@ -210,3 +210,28 @@ fn laminated_roof_passes_its_limit_point_to_the_end() {
     let p = Published { limit: (0.3618, 9.884), minimum: (-0.0504, 19.024), end: (1.0192, 33.748) };
     check_roof("snapping_roof_laminate.json", &[], &p, (1.0, 2.0, 3.0));
 }
+
+/// Displacement control drives the roof's centre deflection to 30 and passes the limit
+/// point and the minimum: the same landmarks as arc length.
+#[test]
+fn displacement_control_follows_the_roof_through_its_limit_point() {
+    let sets = [
+        "analysis.static.control=displacement",
+        r#"analysis.static.displacement={"output": "centre.w", "target": 30.0}"#,
+        "analysis.static.load_steps=60",
+        "analysis.static.arc_length.max_ratio=1",
+    ];
+    let (rows, sim) = path("snapping_roof.json", &sets);
+    let (arc_rows, _) = path("snapping_roof.json", &[]);
+    let (lim, min, end) = landmarks(&rows, 29.374);
+    let (alim, amin, aend) = landmarks(&arc_rows, 29.374);
+    eprintln!(
+        "displacement control: {} increments, {} iterations; limit {lim:?} (arc length {alim:?}), minimum {min:?} ({amin:?}), end {end} ({aend})",
+        sim.stats.steps, sim.stats.newton_iterations
+    );
+    assert!((rows.last().unwrap().1 - 30.0).abs() < 1e-9, "target reached: {:?}", rows.last());
+    assert!((lim.0 / alim.0 - 1.0).abs() < 1e-3 && (min.0 - amin.0).abs() < 1e-3, "{lim:?} {alim:?} {min:?} {amin:?}");
+    // measured: limit 8e-5, minimum 1e-8 apart; the end 3.6e-3, the linear interpolation
+    // between the arc-length run's wider points
+    assert!((end / aend - 1.0).abs() < 5e-3, "{end} {aend}");
+}

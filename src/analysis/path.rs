@@ -35,6 +35,8 @@ pub(crate) struct ArcLength {
     arc0: f64,
     pub lambda: f64,
     pub increments: usize,
+    /// Displacement control: the driven coordinate's displacement reached so far (m).
+    done: f64,
 }
 
 impl ArcLength {
@@ -51,6 +53,7 @@ impl ArcLength {
             arc0: 0.0,
             lambda: 0.0,
             increments: 0,
+            done: 0.0,
         })
     }
 
@@ -59,13 +62,20 @@ impl ArcLength {
         self.arc = None;
         self.lambda = 0.0;
         self.increments = 0;
+        self.done = 0.0;
         self.dlam_prev = 0.0;
         self.du_prev.fill(0.0);
     }
 
     /// Whether a stop criterion of the settings (increments, load factor) is met.
     pub fn finished(&self) -> bool {
-        self.increments >= self.settings.max_increments || self.lambda >= self.settings.max_load_factor
+        if self.increments >= self.settings.max_increments {
+            return true;
+        }
+        match self.settings.driven {
+            Some((_, target)) => self.done.abs() >= target.abs() * (1.0 - 1e-12),
+            None => self.lambda >= self.settings.max_load_factor,
+        }
     }
 
     /// The next converged increment, cutting the arc length back on failure (the state is
@@ -90,10 +100,19 @@ impl ArcLength {
                     forces.record(&cx.problem, cx.state, false);
                     self.du_prev.copy_from_slice(&self.du);
                     self.dlam_prev = self.lambda - lambda0;
-                    let (arc, arc0) = (self.arc.unwrap_or(0.0), self.arc0);
+                    let (arc, arc0) = (self.arc.unwrap_or(0.0), self.arc0.abs());
                     let ratio = (self.settings.desired_iterations as f64 / iterations.max(1) as f64).sqrt();
-                    self.arc =
-                        Some((arc * ratio.min(2.0)).clamp(st.min_increment * arc0, self.settings.max_ratio * arc0));
+                    let size =
+                        (arc.abs() * ratio.min(2.0)).clamp(st.min_increment * arc0, self.settings.max_ratio * arc0);
+                    let mut next = size.copysign(arc);
+                    if let Some((c, target)) = self.settings.driven {
+                        // the driven displacement stops at its target
+                        self.done += self.du[c];
+                        if (self.done + next).abs() > target.abs() {
+                            next = target - self.done;
+                        }
+                    }
+                    self.arc = Some(next);
                     return Ok(Some(ArcStep { load_factor: self.lambda, iterations }));
                 }
                 Err(e) => {
@@ -104,7 +123,7 @@ impl ArcLength {
                         return Err(SolveError::StaticFailed { load_factor: lambda0, reason: format!("{e}") });
                     };
                     self.arc = Some(0.5 * arc);
-                    if 0.5 * arc < st.min_increment * self.arc0 {
+                    if 0.5 * arc.abs() < st.min_increment * self.arc0.abs() {
                         return Err(SolveError::StaticFailed {
                             load_factor: lambda0,
                             reason: format!("arc length cut below min_increment of the first: {e}"),
@@ -176,6 +195,9 @@ impl PathSystem<'_, '_> {
     fn load_correction(&mut self, dur: &[f64], dut: &[f64]) -> Result<f64, AttemptError> {
         let psi2 = self.path.settings.psi * self.path.settings.psi;
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        if let Some((c, target)) = self.path.settings.driven {
+            return self.driven_correction(c, target, dur, dut);
+        }
         let (du, fn2) = (&self.path.du, self.fn2);
         if self.iterations == 0 {
             let denom = (dot(dut, dut) + psi2 * fn2).sqrt().max(1e-300);
@@ -210,6 +232,26 @@ impl PathSystem<'_, '_> {
                 + psi2 * (self.dlam + x) * self.dlam * fn2
         };
         Ok(if along(roots[0]) >= along(roots[1]) { roots[0] } else { roots[1] })
+    }
+}
+
+impl PathSystem<'_, '_> {
+    /// Displacement control: the load-factor correction that makes the increment of the
+    /// driven coordinate `c` equal the step (the first is `target` / `load_steps`).
+    fn driven_correction(&mut self, c: usize, target: f64, dur: &[f64], dut: &[f64]) -> Result<f64, AttemptError> {
+        let step = match self.path.arc {
+            Some(a) => a,
+            None => {
+                self.path.arc0 = self.first * target;
+                self.path.arc = Some(self.path.arc0);
+                self.path.arc0
+            }
+        };
+        if dut[c].abs() <= 1e-300 {
+            return Err(AttemptError::Diverged("the load does not move the driven coordinate".into()));
+        }
+        let so_far = if self.iterations == 0 { 0.0 } else { self.path.du[c] };
+        Ok((step - so_far - dur[c]) / dut[c])
     }
 }
 

@@ -150,6 +150,11 @@ impl Model {
                     stop.0 = i;
                 }
             }
+            if let (Some(a), Some(d)) = (&mut st.arc_length, &spec.displacement) {
+                if let Some(driven) = &mut a.driven {
+                    driven.0 = driven_coordinate(&outputs, &map.dofs, &d.output)?;
+                }
+            }
         }
         match analysis {
             Analysis::Static(_) => check_held(&mesh, &map.held, &springs)?,
@@ -178,6 +183,24 @@ impl Model {
             memory_limit,
             counts,
         })
+    }
+}
+
+/// The reduced index of the coordinate a displacement output measures (validation has checked
+/// that it names a displacement); it must be free.
+fn driven_coordinate(outputs: &[Output], dofs: &[Dof], name: &str) -> Result<usize, SceneError> {
+    let o = outputs.iter().find(|o| o.name == name).ok_or_else(|| {
+        SceneError::new("analysis.static.displacement.output", format!("no output is named '{name}'"))
+    })?;
+    match dofs[6 * o.target + o.component] {
+        Dof::Free(i) => Ok(i),
+        _ => Err(SceneError::new(
+            "analysis.static.displacement.output",
+            format!(
+                "output '{name}' measures a coordinate held by a constraint: displacement control drives a free \
+                 coordinate (move a support by prescribed_motion under load control)"
+            ),
+        )),
     }
 }
 

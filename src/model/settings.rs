@@ -114,6 +114,9 @@ pub struct ArcLengthSettings {
     pub max_load_factor: f64,
     /// Output index and the magnitude at which the path stops.
     pub stop: Option<(usize, f64)>,
+    /// Displacement control: the driven free coordinate (reduced index) and its target (m);
+    /// the increment is then a displacement of it instead of an arc length.
+    pub driven: Option<(usize, f64)>,
 }
 
 /// The kinematics of a static analysis.
@@ -192,7 +195,7 @@ impl From<&scene::AnalysisSpec> for Analysis {
                     scene::Geometry::Nonlinear => Geometry::Nonlinear,
                     scene::Geometry::Linear => Geometry::Linear,
                 },
-                arc_length: (s.control == scene::Control::ArcLength).then(|| ArcLengthSettings {
+                arc_length: (s.control != scene::Control::Load).then(|| ArcLengthSettings {
                     psi: match s.arc_length.constraint {
                         scene::ArcConstraint::Cylindrical => 0.0,
                         scene::ArcConstraint::Spherical => 1.0,
@@ -203,6 +206,8 @@ impl From<&scene::AnalysisSpec> for Analysis {
                     max_load_factor: s.arc_length.max_load_factor,
                     // the output index is resolved by the model builder
                     stop: s.arc_length.stop_value.map(|v| (usize::MAX, v.abs())),
+                    // the coordinate is resolved by the model builder
+                    driven: s.displacement.as_ref().map(|d| (usize::MAX, d.target)),
                 }),
             }),
         }

@@ -634,9 +634,12 @@ pub struct StaticSpec {
     /// How the path is followed: `load` (the load factor stepped, as above) or `arc_length`.
     #[serde(default)]
     pub control: Control,
-    /// Settings of `control: arc_length`.
+    /// Settings of `control: arc_length` (and the increment control of `displacement`).
     #[serde(default)]
     pub arc_length: ArcLengthSpec,
+    /// The driven output of `control: displacement`.
+    #[serde(default)]
+    pub displacement: Option<DisplacementSpec>,
 }
 
 /// The path-following control of a nonlinear static analysis.
@@ -646,6 +649,19 @@ pub enum Control {
     #[default]
     Load,
     ArcLength,
+    /// A free coordinate (an output's component) driven to a target; the load factor follows.
+    Displacement,
+}
+
+/// `control: displacement`: the output (a displacement of one node component, a free
+/// coordinate) is driven from 0 to `target` in `load_steps` increments (adapted and cut back
+/// as arc length's); the load factor is the unknown.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DisplacementSpec {
+    pub output: String,
+    /// The displacement to reach (m).
+    pub target: f64,
 }
 
 /// The arc-length constraint's form.

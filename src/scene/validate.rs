@@ -318,6 +318,31 @@ impl Scene {
     }
 
     /// `s` names a node set of the scene.
+    /// Displacement control: a displacement output of a node component, a non-zero target.
+    fn displacement_ok(&self, s: &StaticSpec) -> Result<(), SceneError> {
+        let p = "analysis.static.displacement";
+        let Some(d) = &s.displacement else {
+            return Err(SceneError::new(p, "`control: displacement` needs `displacement: { output, target }`"));
+        };
+        match self.outputs.iter().find(|o| o.name == d.output) {
+            Some(o) if o.quantity == Quantity::Displacement => {}
+            Some(_) => {
+                return Err(SceneError::new(
+                    &format!("{p}.output"),
+                    format!("output '{}' is not a displacement", d.output),
+                ))
+            }
+            None => return Err(SceneError::new(&format!("{p}.output"), format!("no output is named '{}'", d.output))),
+        }
+        if !(d.target.is_finite() && d.target != 0.0) {
+            return Err(SceneError::new(
+                &format!("{p}.target"),
+                format!("value {} is not allowed: finite and non-zero", d.target),
+            ));
+        }
+        Ok(())
+    }
+
     /// Arc length: positive settings, a named stop output, no prescribed motion (the path's
     /// parameter is the load factor), nonlinear geometry.
     fn arc_length_ok(&self, s: &StaticSpec) -> Result<(), SceneError> {
@@ -576,8 +601,11 @@ impl Scene {
                 if s.geometry == Geometry::Linear {
                     self.linear_constraints_ok()?;
                 }
-                if s.control == Control::ArcLength {
+                if s.control != Control::Load {
                     self.arc_length_ok(s)?;
+                }
+                if s.control == Control::Displacement {
+                    self.displacement_ok(s)?;
                 }
             }
         }
