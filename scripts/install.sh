@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the C/C++ development files of the ancf-shell library under PREFIX:
 #
-#   PREFIX/include/ancf_shell.h, ancf_shell_fmi2_types.h   the FMI 2.0 prototypes and types
+#   PREFIX/include/ancf_shell.h, ancf_shell_fmi2_types.h, ancf_shell_fmi3_types.h
+#                                              the FMI 2.0 and 3.0 prototypes and types
 #   PREFIX/lib/libancf_shell.so                             the library (release build)
 #   PREFIX/lib/cmake/ancf_shell/ancf_shellConfig.cmake      find_package(ancf_shell): the
 #                                                           imported target ancf_shell::ancf_shell
@@ -45,7 +46,7 @@ cmake_config() {
 #   find_package(ancf_shell REQUIRED)
 #   target_link_libraries(app PRIVATE ancf_shell::ancf_shell)
 #
-# The target carries the include directory (ancf_shell.h, ancf_shell_fmi2_types.h) and the
+# The target carries the include directory (ancf_shell.h and its two types headers) and the
 # shared library libancf_shell.so, which exports the FMI 2.0 Co-Simulation functions.
 get_filename_component(_ancf_shell_prefix "${CMAKE_CURRENT_LIST_DIR}/../../.." ABSOLUTE)
 if(NOT TARGET ancf_shell::ancf_shell)
@@ -107,7 +108,8 @@ EOF
 
 lib="$(library)"
 install -d "$prefix/include" "$prefix/lib/cmake/ancf_shell" "$prefix/lib/pkgconfig"
-install -m 644 "$root/include/ancf_shell.h" "$root/include/ancf_shell_fmi2_types.h" "$prefix/include/"
+install -m 644 "$root/include/ancf_shell.h" "$root/include/ancf_shell_fmi2_types.h" \
+  "$root/include/ancf_shell_fmi3_types.h" "$prefix/include/"
 install -m 755 "$lib" "$prefix/lib/libancf_shell.so"
 cmake_config >"$prefix/lib/cmake/ancf_shell/ancf_shellConfig.cmake"
 cmake_version >"$prefix/lib/cmake/ancf_shell/ancf_shellConfigVersion.cmake"

@@ -91,8 +91,8 @@ mod fmi;
 #[doc(hidden)]
 pub mod fmi_internals {
     // named, not a glob: cbindgen loses the exports behind a glob re-export
-    pub use crate::fmi::{describe, describe_unbuilt, ffi, hash, logger, state, types, vars, xml};
-    pub use crate::fmi::{Instance, InstantiateError, Logger, Mode, Sink, Snapshot, Table};
+    pub use crate::fmi::{describe, describe_unbuilt, ffi, ffi3, hash, logger, state, types, types3, vars, xml};
+    pub use crate::fmi::{Instance, InstantiateError, Logger, Mode, Sink, Snapshot, Standard, Table};
 }
 
 pub mod run;

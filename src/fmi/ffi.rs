@@ -9,7 +9,7 @@
 
 use super::instance::Instance;
 use super::logger::{Cat, Logger, Sink};
-use super::machine::Function;
+use super::machine::{Function, Standard};
 use super::types::*;
 use std::cell::Cell;
 use std::ffi::{c_void, CStr};
@@ -74,7 +74,7 @@ fn install_hook() {
 }
 
 /// Runs `f`, catching panics; Err carries the panic message.
-fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+pub(super) fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
     install_hook();
     DEPTH.with(|d| d.set(d.get() + 1));
     let r = catch_unwind(AssertUnwindSafe(f));
@@ -102,14 +102,14 @@ fn live() -> std::sync::MutexGuard<'static, Vec<usize>> {
 }
 
 /// Registers a new instance; the address is what the master gets as `fmi2Component`.
-fn register(i: Box<Instance>) -> fmi2Component {
+pub(super) fn register(i: Box<Instance>) -> fmi2Component {
     let p = Box::into_raw(i);
     live().push(p as usize);
     p as fmi2Component
 }
 
 /// Takes `c` out of the registry; false when it was not a live instance.
-fn unregister(c: fmi2Component) -> bool {
+pub(super) fn unregister(c: fmi2Component) -> bool {
     let mut l = live();
     match l.iter().position(|&p| p == c as usize) {
         Some(k) => {
@@ -125,7 +125,7 @@ fn unregister(c: fmi2Component) -> bool {
 }
 
 /// The instance behind `c`, if it is a live one of this library.
-unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
+pub(super) unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
     if c.is_null() || !live().contains(&(c as usize)) {
         return None;
     }
@@ -133,10 +133,25 @@ unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
     i.is_live().then_some(i)
 }
 
-/// Runs an instance call behind the panic boundary.
+/// Runs an FMI 2.0 instance call behind the panic boundary.
 fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
+    with_standard(c, Standard::Fmi2, func, f)
+}
+
+/// Runs an instance call of `standard` behind the panic boundary: a live instance of another
+/// standard is refused (logged, error state).
+pub(super) fn with_standard(
+    c: fmi2Component,
+    standard: Standard,
+    func: &str,
+    f: impl FnOnce(&mut Instance) -> fmi2Status,
+) -> fmi2Status {
     // SAFETY: the master passes a component from fmi2Instantiate (checked by magic).
     let Some(inst) = (unsafe { instance(c) }) else { return fmi2Error };
+    if inst.standard() != standard {
+        let msg = format!("{func}: the instance was created through {:?}, not {standard:?}", inst.standard());
+        return guarded(|| inst.error(&msg)).unwrap_or(fmi2Error);
+    }
     let ip: *mut Instance = inst;
     // SAFETY: `ip` is valid for the whole call; the closure is the only user while it runs.
     match guarded(|| f(unsafe { &mut *ip })) {
@@ -153,7 +168,7 @@ fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance) -> fmi2Statu
 }
 
 /// A slice from a C array; `n == 0` is always fine, NULL with `n > 0` is None.
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+pub(super) unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     if n == 0 {
         Some(&[])
     } else if p.is_null() {
@@ -163,7 +178,7 @@ unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     }
 }
 
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+pub(super) unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     if n == 0 {
         Some(&mut [])
     } else if p.is_null() {
@@ -173,7 +188,7 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     }
 }
 
-unsafe fn string(s: fmi2String) -> Option<String> {
+pub(super) unsafe fn string(s: fmi2String) -> Option<String> {
     (!s.is_null()).then(|| CStr::from_ptr(s).to_string_lossy().into_owned())
 }
 
@@ -213,7 +228,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 }
 
 /// Path of this shared library (for the resources fallback).
-fn library_path() -> Option<PathBuf> {
+pub(super) fn library_path() -> Option<PathBuf> {
     // SAFETY: dladdr only reads; the address is one of our functions.
     unsafe {
         let mut info: libc::Dl_info = std::mem::zeroed();
@@ -228,7 +243,7 @@ fn library_path() -> Option<PathBuf> {
 
 /// The resources directory of `fmi2Instantiate`: the decoded `fmuResourceLocation`, else the
 /// one beside the library `lib` (logged); None (the failure logged) when neither is usable.
-fn resources_dir(location: Option<&str>, lib: Option<&std::path::Path>, log: &Logger) -> Option<PathBuf> {
+pub(super) fn resources_dir(location: Option<&str>, lib: Option<&std::path::Path>, log: &Logger) -> Option<PathBuf> {
     if let Some(p) = location.and_then(super::uri::decode_resource_location).filter(|p| p.is_dir()) {
         return Some(p);
     }

@@ -9,12 +9,22 @@
 
 use super::adapter::{describe, read_scene, Adapter, Fault, Run, Snapshot};
 use super::logger::{Cat, Logger};
-use super::machine::{Event, Function, Machine, Mode};
+use super::machine::{Entry, Event, Function, Function3, Machine, Mode, Standard};
 use super::types::*;
 use super::vars::{Table, VarType};
 use crate::simulation::Simulation;
 use std::collections::HashSet;
 use std::path::Path;
+
+/// The name of a variable type in the words of `standard`.
+fn type_name(ty: VarType, standard: Standard) -> &'static str {
+    match (standard, ty) {
+        (Standard::Fmi2, VarType::Real) => "Real",
+        (Standard::Fmi2, VarType::Integer) => "Integer",
+        (Standard::Fmi3, VarType::Real) => "Float64",
+        (Standard::Fmi3, VarType::Integer) => "Int32",
+    }
+}
 
 /// Magic value marking a live instance (catches some stale or foreign pointers).
 const INSTANCE_MAGIC: u64 = 0x414e_4346_5348_454c;
@@ -37,9 +47,20 @@ pub struct Instance {
 pub struct InstantiateError(pub String);
 
 impl Instance {
-    /// Creates an instance from an unpacked FMU's resources directory. `guid`, when given,
-    /// must equal the GUID derived from the scene found there.
+    /// Creates an FMI 2.0 instance from an unpacked FMU's resources directory. `guid`, when
+    /// given, must equal the GUID derived from the scene found there.
     pub fn new(
+        log: Logger,
+        resources: &Path,
+        guid: Option<&str>,
+        model_identifier: Option<&str>,
+    ) -> Result<Instance, InstantiateError> {
+        Instance::for_standard(Standard::Fmi2, log, resources, guid, model_identifier)
+    }
+
+    /// Creates an instance of `standard` (the GUID is FMI 3.0's instantiation token).
+    pub fn for_standard(
+        standard: Standard,
         log: Logger,
         resources: &Path,
         guid: Option<&str>,
@@ -59,7 +80,7 @@ impl Instance {
             magic: INSTANCE_MAGIC,
             log,
             guid: own_guid,
-            machine: Machine::new(),
+            machine: Machine::new(standard),
             model: Adapter::new(scene, scene_json, table),
             states: HashSet::new(),
         };
@@ -134,9 +155,25 @@ impl Instance {
     }
 
     /// The state check of every entry point: Err(`fmi2Error`, logged, error state) when the
-    /// table does not accept `f` in the current mode.
+    /// table does not accept `f` in the current mode. An FMI 3.0 instance checks the row of
+    /// the FMI 3.0 function that `f` stands for.
     fn enter(&mut self, f: Function) -> Result<(), fmi2Status> {
+        let checked = match (self.machine.standard(), f.fmi3()) {
+            (Standard::Fmi2, _) => self.machine.check(f),
+            (Standard::Fmi3, Some(g)) => self.machine.check(g),
+            (Standard::Fmi3, None) => Err(format!("{}: not a function of FMI 3.0", f.name())),
+        };
+        checked.map_err(|msg| self.error(&msg))
+    }
+
+    /// The state check of an FMI 3.0 function that has no FMI 2.0 counterpart.
+    pub(crate) fn enter3(&mut self, f: Function3) -> Result<(), fmi2Status> {
         self.machine.check(f).map_err(|msg| self.error(&msg))
+    }
+
+    /// The standard the instance was created through.
+    pub fn standard(&self) -> Standard {
+        self.machine.standard()
     }
 
     /// A NULL pointer argument `what` of `f`.
@@ -324,12 +361,28 @@ impl Instance {
         if let Err(s) = self.enter(f) {
             return s;
         }
+        self.no_such_variables(f, vrs)
+    }
+
+    /// The FMI 3.0 getters and setters of the types this FMU has no variables of.
+    pub(crate) fn no_such_type3(&mut self, f: Function3, vrs: &[u32]) -> fmi2Status {
+        if vrs.is_empty() {
+            return fmi2OK;
+        }
+        if let Err(s) = self.enter3(f) {
+            return s;
+        }
+        self.no_such_variables(f, vrs)
+    }
+
+    fn no_such_variables(&mut self, f: impl Entry, vrs: &[u32]) -> fmi2Status {
         let vr = vrs[0];
         let func = f.name();
         let msg = match self.table().by_vr(vr) {
             Some(v) => format!(
-                "{func}: value reference {vr} ({}) is a {:?} variable; this FMU has no variables of this type",
-                v.name, v.ty
+                "{func}: value reference {vr} ({}) is a {} variable; this FMU has no variables of this type",
+                v.name,
+                type_name(v.ty, self.standard())
             ),
             None => format!("{func}: unknown value reference {vr}"),
         };
@@ -391,6 +444,14 @@ impl Instance {
     /// reason (`machine::unsupported`).
     pub(crate) fn unsupported(&mut self, f: Function) -> fmi2Status {
         match self.enter(f) {
+            Err(s) => s,
+            Ok(()) => unreachable!("{} is accepted by the table but not provided", f.name()),
+        }
+    }
+
+    /// The FMI 3.0 functions this FMU does not provide (`machine::unsupported3`).
+    pub(crate) fn unsupported3(&mut self, f: Function3) -> fmi2Status {
+        match self.enter3(f) {
             Err(s) => s,
             Ok(()) => unreachable!("{} is accepted by the table but not provided", f.name()),
         }

@@ -1,5 +1,5 @@
-//! Logging through the master's `fmi2CallbackLogger` only (never stdout/stderr), with the
-//! categories declared in the model description.
+//! Logging through the master's `fmi2CallbackLogger` or `fmi3LogMessageCallback` only (never
+//! stdout/stderr), with the categories declared in the model description.
 //!
 //! Messages are formatted in Rust, `%` is escaped to `%%` (the master treats the message as a
 //! printf format) and `#` to `##` (FMIL-based masters expand `#r12#` references), interior NULs
@@ -7,17 +7,19 @@
 //! logger is called without variadic arguments, with the instance name and the
 //! `componentEnvironment` pointer exactly as given to `fmi2Instantiate`.
 
+use super::machine::fmi3_text;
 use super::types::*;
+use super::types3::{fmi3InstanceEnvironment, fmi3LogMessageCallback};
 use std::ffi::CString;
 
 /// Log categories: name and description, in `<LogCategories>` order. The index is the bit in
 /// the enabled mask.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     ("logEvents", "life-cycle events: instantiation, initialization, termination, reset"),
-    ("logStatusWarning", "calls that return fmi2Warning"),
-    ("logStatusDiscard", "calls that return fmi2Discard (e.g. a step that could not be completed)"),
-    ("logStatusError", "calls that return fmi2Error (misuse, invalid values, solver failure)"),
-    ("logStatusFatal", "calls that return fmi2Fatal"),
+    ("logStatusWarning", "calls that return a warning status"),
+    ("logStatusDiscard", "calls that return a discard status (e.g. a step that could not be completed)"),
+    ("logStatusError", "calls that return an error status (misuse, invalid values, solver failure)"),
+    ("logStatusFatal", "calls that return a fatal status"),
     ("logAll", "every message of every category"),
     ("logSolver", "solver statistics of each communication step (internal steps, Newton iterations, cut-backs)"),
     ("logFmiCalls", "every FMI function call with its arguments"),
@@ -49,6 +51,8 @@ pub type RustSink = Box<dyn Fn(fmi2Status, &str, &str) + Send>;
 pub enum Sink {
     /// The master's C logger (may be NULL: then nothing is logged).
     C { logger: fmi2CallbackLogger, env: fmi2ComponentEnvironment },
+    /// The FMI 3.0 master's logger (may be NULL): messages in FMI 3.0 words, plain text.
+    C3 { logger: fmi3LogMessageCallback, env: fmi3InstanceEnvironment },
     /// A Rust closure (status, category, message), for in-process Rust users and tests.
     #[cfg_attr(not(feature = "internals"), allow(dead_code))]
     Rust(RustSink),
@@ -112,7 +116,14 @@ impl Logger {
                 // the call, and no variadic arguments (the message contains no conversion).
                 unsafe { f(*env, self.name.as_ptr(), status, c.as_ptr(), m.as_ptr()) };
             }
-            Sink::C { logger: None, .. } => {}
+            Sink::C { logger: None, .. } | Sink::C3 { logger: None, .. } => {}
+            Sink::C3 { logger: Some(f), env } => {
+                let text = limit(&fmi3_text(msg));
+                let (Ok(m), Ok(c)) = (CString::new(text), CString::new(cat_name)) else { return };
+                // SAFETY: the master's logger, called with NUL-terminated strings that live for
+                // the call.
+                unsafe { f(*env, status, c.as_ptr(), m.as_ptr()) };
+            }
             Sink::Rust(f) => f(status, cat_name, msg),
         }
     }
@@ -133,6 +144,20 @@ fn escape(msg: &str) -> String {
             '\0' => {}
             c => o.push(c),
         }
+    }
+    o
+}
+
+/// A plain-text message: no NULs, at most ~2000 bytes (cut at a character boundary).
+fn limit(msg: &str) -> String {
+    let mut o: String = msg.chars().filter(|&c| c != '\0').collect();
+    if o.len() > 1990 {
+        let mut end = 1990;
+        while !o.is_char_boundary(end) {
+            end -= 1;
+        }
+        o.truncate(end);
+        o.push_str(" ...");
     }
     o
 }

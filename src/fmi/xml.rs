@@ -256,6 +256,118 @@ fn type_element(x: &mut Xml, v: &Variable) {
     }
 }
 
+/// Writes the FMI 3.0 model description of the same variable table: `<Float64>` and `<Int32>`
+/// variables (the independent variable `time` first), the same units and log categories, and
+/// `<ModelStructure>` by value reference.
+#[cfg(feature = "internals")]
+pub fn model_description3(scene: &Scene, table: &Table, token: &str) -> String {
+    let mut x = Writer::new_with_indent(Vec::new(), b' ', 2);
+    emit(&mut x, Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)));
+    let mut root = root_attributes(scene, token);
+    root.retain(|(k, _)| *k != "numberOfEventIndicators");
+    for (k, v) in root.iter_mut() {
+        match *k {
+            "fmiVersion" => *v = "3.0".into(),
+            "guid" => *k = "instantiationToken",
+            _ => {}
+        }
+    }
+    open(&mut x, "fmiModelDescription", &root);
+    co_simulation3(&mut x, scene);
+    unit_definitions(&mut x, table);
+    log_categories(&mut x);
+    empty(
+        &mut x,
+        "DefaultExperiment",
+        &[("startTime", "0.0".into()), ("stopTime", dbl(table.stop_time)), ("stepSize", dbl(table.step_size))],
+    );
+    open(&mut x, "ModelVariables", &[]);
+    for v in &table.vars {
+        variable3(&mut x, v);
+    }
+    close(&mut x, "ModelVariables");
+    model_structure3(&mut x, table);
+    close(&mut x, "fmiModelDescription");
+    let mut text = String::from_utf8(x.into_inner()).expect("the writer was given UTF-8 only");
+    text.push('\n');
+    text
+}
+
+/// `<CoSimulation .../>` of FMI 3.0: no Event Mode, no intermediate update, no early return.
+#[cfg(feature = "internals")]
+fn co_simulation3(x: &mut Xml, scene: &Scene) {
+    let id = model_identifier(scene);
+    let mut a = vec![("modelIdentifier", id)];
+    a.extend(attrs(&[
+        ("needsExecutionTool", "false"),
+        ("canBeInstantiatedOnlyOncePerProcess", "false"),
+        ("canGetAndSetFMUState", "true"),
+        ("canSerializeFMUState", "true"),
+        ("providesDirectionalDerivatives", "false"),
+        ("providesAdjointDerivatives", "false"),
+        ("providesPerElementDependencies", "false"),
+        ("canHandleVariableCommunicationStepSize", "true"),
+        ("maxOutputDerivativeOrder", "0"),
+        ("providesIntermediateUpdate", "false"),
+        ("mightReturnEarlyFromDoStep", "false"),
+        ("canReturnEarlyAfterIntermediateUpdate", "false"),
+        ("hasEventMode", "false"),
+        ("providesEvaluateDiscreteStates", "false"),
+    ]));
+    empty(x, "CoSimulation", &a);
+}
+
+/// One FMI 3.0 variable element.
+#[cfg(feature = "internals")]
+fn variable3(x: &mut Xml, v: &Variable) {
+    let mut a = vec![("name", v.name.clone()), ("valueReference", v.vr.to_string())];
+    if !v.description.is_empty() {
+        a.push(("description", v.description.clone()));
+    }
+    a.push(("causality", v.causality.as_str().into()));
+    a.push(("variability", v.variability.as_str().into()));
+    match (v.causality, v.variability) {
+        (Causality::Parameter, Variability::Fixed | Variability::Tunable) => a.push(("initial", "exact".into())),
+        (Causality::Output, _) => a.push(("initial", "calculated".into())),
+        _ => {}
+    }
+    if let (Some(u), VarType::Real) = (v.unit, v.ty) {
+        a.push(("unit", u.to_string()));
+    }
+    if v.ty == VarType::Integer {
+        a.push(("min", "1".into()));
+    }
+    if let Some(s) = v.start {
+        a.push((
+            "start",
+            match v.ty {
+                VarType::Real => dbl(s),
+                VarType::Integer => (s as i64).to_string(),
+            },
+        ));
+    }
+    let element = match v.ty {
+        VarType::Real => "Float64",
+        VarType::Integer => "Int32",
+    };
+    empty(x, element, &a);
+}
+
+/// FMI 3.0 `<ModelStructure>`: the outputs by value reference, with no dependencies at
+/// communication points, and as initial unknowns.
+#[cfg(feature = "internals")]
+fn model_structure3(x: &mut Xml, table: &Table) {
+    open(x, "ModelStructure", &[]);
+    for &o in &table.outputs {
+        let vr = table.vars[o].vr.to_string();
+        empty(x, "Output", &[("valueReference", vr), ("dependencies", String::new())]);
+    }
+    for &o in &table.outputs {
+        empty(x, "InitialUnknown", &[("valueReference", table.vars[o].vr.to_string())]);
+    }
+    close(x, "ModelStructure");
+}
+
 /// `<ModelStructure>`: the outputs, with no dependencies at communication points.
 #[cfg(feature = "internals")]
 fn model_structure(x: &mut Xml, table: &Table) {

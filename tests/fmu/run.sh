@@ -55,6 +55,9 @@ cp "$target/debug/libancf_shell.so" "$tmp/libancf_shell_test_panic.so"
 export ANCF_SHELL_TEST_PANIC_LIB="$tmp/libancf_shell_test_panic.so"
 for s in fmu/scenes/*.json tests/fmu/scenes/*.json; do
   "$ANCF_SHELL_BIN" package "$s" --out "$tmp/$(basename "$s" .json).fmu" --lib "$ANCF_SHELL_LIB" >/dev/null
+  # and as FMI 3.0 (test_fmi3.py)
+  "$ANCF_SHELL_BIN" package "$s" --out "$tmp/$(basename "$s" .json)_fmi3.fmu" --lib "$ANCF_SHELL_LIB" \
+    --fmi-version 3 >/dev/null
 done
 export ANCF_FMU_DIR="$tmp"
 export PATH="$venv/bin:$PATH"

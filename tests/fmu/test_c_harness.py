@@ -50,17 +50,37 @@ def test_header_agrees_with_official_fmi2_headers(tmp_path):
     assert r.returncode != 0 and "conflicting types" in r.stderr
 
 
-def abi_check_with(tmp_path, header, old, new):
-    """c_tests/abi_check.c compiled with a copy of include/ in which `header` has `old` replaced
-    by `new`."""
+def test_header_agrees_with_official_fmi3_headers(tmp_path):
+    """The same for FMI 3.0 (c_tests/abi_check3.c against fmi3Functions.h)."""
+    args = [cc(), "-std=c11", "-Wall", "-Werror", f"-I{FMI_HEADERS}", f"-I{ROOT / 'include'}", "-fsyntax-only"]
+    cb = shutil.which("cbindgen")
+    if cb:
+        types = tmp_path / "types_check.h"
+        subprocess.run([cb, "--config", str(ROOT / "c_tests" / "cbindgen-types.toml"), "--crate", "ancf-shell",
+                        "--output", str(types)], cwd=ROOT, check=True, capture_output=True)
+        args.append(f'-DTYPES_CHECK="{types}"')
+    r = subprocess.run(args + [str(ROOT / "c_tests" / "abi_check3.c")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    # a wrong prototype and a wrong type are caught
+    r = abi_check_with(tmp_path, HEADER, "fmi3Float64 communicationStepSize,", "float communicationStepSize,",
+                       check="abi_check3.c")
+    assert r.returncode != 0 and "conflicting types" in r.stderr
+    r = abi_check_with(tmp_path, ROOT / "include" / "ancf_shell_fmi3_types.h", "typedef int32_t fmi3Int32;",
+                       "typedef int64_t fmi3Int32;", check="abi_check3.c")
+    assert r.returncode != 0 and "conflicting types" in r.stderr
+
+
+def abi_check_with(tmp_path, header, old, new, check="abi_check.c"):
+    """c_tests/`check` compiled with a copy of include/ in which `header` has `old` replaced by
+    `new`."""
     bad = tmp_path / "bad"
     shutil.copytree(ROOT / "include", bad, dirs_exist_ok=True)
     text = header.read_text()
     assert old in text, old
     (bad / header.name).write_text(text.replace(old, new, 1))
-    shutil.copy(ROOT / "c_tests" / "abi_check.c", bad / "abi_check.c")
+    shutil.copy(ROOT / "c_tests" / check, bad / check)
     return subprocess.run([cc(), "-std=c11", "-Wall", "-Werror", f"-I{FMI_HEADERS}", f"-I{bad}", "-fsyntax-only",
-                           str(bad / "abi_check.c")], capture_output=True, text=True)
+                           str(bad / check)], capture_output=True, text=True)
 
 
 @pytest.mark.parametrize("old,new,error", [

@@ -14,7 +14,7 @@ from conftest import ROOT, cli_run
 
 STEPS = 10
 WARNINGS = ["-Wall", "-Wextra", "-pedantic", "-Werror"]
-INSTALLED = ["include/ancf_shell.h", "include/ancf_shell_fmi2_types.h", "lib/libancf_shell.so",
+INSTALLED = ["include/ancf_shell.h", "include/ancf_shell_fmi2_types.h", "include/ancf_shell_fmi3_types.h", "lib/libancf_shell.so",
              "lib/cmake/ancf_shell/ancf_shellConfig.cmake", "lib/cmake/ancf_shell/ancf_shellConfigVersion.cmake",
              "lib/pkgconfig/ancf_shell.pc"]
 

@@ -4,6 +4,7 @@
 use ancf_shell::linsolve::Method;
 use ancf_shell::model::Model;
 use ancf_shell::{run, RunResult, Scene, Simulation};
+use ancf_shell_tools::package::FmiVersion;
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -23,7 +24,7 @@ struct Cli {
 enum Command {
     /// Runs the scene; writes a CSV (time,<outputs>) and prints a summary.
     Run(RunArgs),
-    /// Packages the scene as an FMI 2.0 Co-Simulation FMU (docs/fmi.md).
+    /// Packages the scene as an FMI 2.0 (default) or FMI 3.0 Co-Simulation FMU (docs/fmi.md).
     Package(PackageArgs),
     /// Benchmarks (BENCHMARKS.md).
     Bench(BenchArgs),
@@ -67,6 +68,9 @@ struct PackageArgs {
     /// The library to package [default: $ANCF_SHELL_LIB, else libancf_shell.so beside this program].
     #[arg(long, value_name = "libancf_shell.so")]
     lib: Option<PathBuf>,
+    /// The FMI version of the FMU: 2 (FMI 2.0) or 3 (FMI 3.0). The library is the same.
+    #[arg(long, value_name = "2|3", default_value_t = 2, value_parser = clap::value_parser!(u8).range(2..=3))]
+    fmi_version: u8,
 }
 
 #[derive(clap::Args)]
@@ -110,7 +114,10 @@ fn main() -> ExitCode {
     apply_kernel_override();
     match Cli::parse().command {
         Command::Run(args) => cmd_run(&args),
-        Command::Package(p) => ancf_shell_tools::package::cli(&p.scene, &p.out, p.lib),
+        Command::Package(p) => {
+            let version = if p.fmi_version == 3 { FmiVersion::V3 } else { FmiVersion::V2 };
+            ancf_shell_tools::package::cli(&p.scene, &p.out, p.lib, version)
+        }
         Command::Bench(b) => cmd_bench(b),
         Command::Extremes { quick } => {
             ancf_shell_tools::extremes::sweep(quick);

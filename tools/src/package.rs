@@ -1,5 +1,7 @@
-//! `ancf-shell package SCENE.json --out FILE.fmu [--lib PATH]`: writes an FMI 2.0
-//! Co-Simulation FMU of a scene.
+//! `ancf-shell package SCENE.json --out FILE.fmu [--lib PATH] [--fmi-version 2|3]`: writes an
+//! FMI 2.0 (default) or FMI 3.0 Co-Simulation FMU of a scene. The library is the same (it
+//! exports both APIs); FMI 3.0 has its model description (`model_description3`) and puts the
+//! library in `binaries/x86_64-linux/`.
 //!
 //! Archive layout (the `zip` crate; forward slashes, no leading `./`, no symlinks, entries
 //! deflated, fixed timestamps and order: the same input gives the same bytes):
@@ -16,21 +18,39 @@
 //! the running executable (cargo puts both in `target/<profile>/`).
 
 use ancf_shell::fmi_internals::vars::{Causality, Table};
-use ancf_shell::fmi_internals::xml::{esc, model_description, model_identifier};
+use ancf_shell::fmi_internals::xml::{esc, model_description, model_description3, model_identifier};
 use std::io::{Cursor, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
+/// The FMI version of an FMU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FmiVersion {
+    #[default]
+    V2,
+    V3,
+}
+
+impl FmiVersion {
+    /// The folder of the Linux x86-64 binary.
+    fn binaries(self) -> &'static str {
+        match self {
+            FmiVersion::V2 => "binaries/linux64",
+            FmiVersion::V3 => "binaries/x86_64-linux",
+        }
+    }
+}
+
 /// CLI entry point: packages `scene` into `out` with the library `lib` (or the default one).
-pub fn cli(scene: &Path, out: &Path, lib: Option<PathBuf>) -> ExitCode {
+pub fn cli(scene: &Path, out: &Path, lib: Option<PathBuf>, version: FmiVersion) -> ExitCode {
     let lib = lib.or_else(|| std::env::var_os("ANCF_SHELL_LIB").map(PathBuf::from)).or_else(default_library);
     let Some(lib) = lib else {
         eprintln!("ancf-shell package: cannot find libancf_shell.so beside the executable; build it (cargo build --release) or pass --lib");
         return ExitCode::FAILURE;
     };
-    match package(scene, &lib, out) {
+    match package_version(scene, &lib, out, version) {
         Ok(info) => {
             println!("fmu          {}", out.display());
             println!("model        {} (GUID {})", info.model_identifier, info.guid);
@@ -76,12 +96,17 @@ fn check_model(scene: &ancf_shell::Scene) -> Result<Option<String>, String> {
     }
 }
 
-/// Packages `scene` with the shared library `lib` into `out`.
+/// Packages `scene` with the shared library `lib` into `out` (FMI 2.0).
 pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo, String> {
+    package_version(scene_path, lib, out, FmiVersion::V2)
+}
+
+/// Packages `scene` with the shared library `lib` into `out` as an FMU of `version`.
+pub fn package_version(scene_path: &Path, lib: &Path, out: &Path, version: FmiVersion) -> Result<PackageInfo, String> {
     let text =
         std::fs::read_to_string(scene_path).map_err(|e| format!("cannot read scene {}: {e}", scene_path.display()))?;
     let so = std::fs::read(lib).map_err(|e| format!("cannot read the library {}: {e}", lib.display()))?;
-    let (bytes, info) = fmu_bytes(scene_path, &text, &so)?;
+    let (bytes, info) = fmu_bytes_version(scene_path, &text, &so, version)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
@@ -93,13 +118,26 @@ pub fn package(scene_path: &Path, lib: &Path, out: &Path) -> Result<PackageInfo,
 /// same input gives the same bytes. A mesh file the scene names is packaged beside the scene in
 /// `resources/`, and the packaged scene names it there.
 pub fn fmu_bytes(scene_path: &Path, text: &str, so: &[u8]) -> Result<(Vec<u8>, PackageInfo), String> {
+    fmu_bytes_version(scene_path, text, so, FmiVersion::V2)
+}
+
+/// The archive of `fmu_bytes` as an FMU of `version`.
+pub fn fmu_bytes_version(
+    scene_path: &Path,
+    text: &str,
+    so: &[u8],
+    version: FmiVersion,
+) -> Result<(Vec<u8>, PackageInfo), String> {
     let base = scene_path.parent().unwrap_or(Path::new("."));
     let (scene, _, table, guid) = ancf_shell::fmi_internals::describe_unbuilt(text, base)?;
     let note = check_model(&scene)?;
     let (text, mesh) = with_mesh_file(text, base)?;
     let id = model_identifier(&scene);
-    let xml = model_description(&scene, &table, &guid);
-    let html = index_html(&scene, &table, &id, &guid);
+    let xml = match version {
+        FmiVersion::V2 => model_description(&scene, &table, &guid),
+        FmiVersion::V3 => model_description3(&scene, &table, &guid),
+    };
+    let html = index_html(&scene, &table, &id, &guid, version);
     let scene_name = scene_path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
@@ -107,7 +145,7 @@ pub fn fmu_bytes(scene_path: &Path, text: &str, so: &[u8]) -> Result<(Vec<u8>, P
         .unwrap_or_else(|| format!("{id}.json"));
     let mut files: Vec<(String, &[u8], bool)> = vec![
         ("modelDescription.xml".into(), xml.as_bytes(), false),
-        (format!("binaries/linux64/{id}.so"), so, true),
+        (format!("{}/{id}.so", version.binaries()), so, true),
         (format!("resources/{scene_name}"), text.as_bytes(), false),
         ("documentation/index.html".into(), html.as_bytes(), false),
         ("documentation/licenses/ancf-shell.txt".into(), LICENSE.as_bytes(), false),
@@ -143,7 +181,7 @@ fn with_mesh_file(text: &str, base: &Path) -> Result<(String, Option<MeshFile>),
     Ok((text, Some((name, bytes))))
 }
 
-fn index_html(scene: &ancf_shell::Scene, t: &Table, id: &str, guid: &str) -> String {
+fn index_html(scene: &ancf_shell::Scene, t: &Table, id: &str, guid: &str, version: FmiVersion) -> String {
     let mut h = String::new();
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
     h.push_str(&format!("<title>{}</title>", esc(id)));
@@ -153,18 +191,21 @@ fn index_html(scene: &ancf_shell::Scene, t: &Table, id: &str, guid: &str) -> Str
         h.push_str(&format!("<p>{}</p>\n", esc(d)));
     }
     h.push_str(&format!(
-        "<p>FMI 2.0 Co-Simulation, generated by ancf-shell {} (GUID <code>{}</code>). The scene is in \
+        "<p>FMI {} Co-Simulation, generated by ancf-shell {} (GUID <code>{}</code>). The scene is in \
          <code>resources/</code>.</p>\n",
+        if version == FmiVersion::V3 { "3.0" } else { "2.0" },
         env!("CARGO_PKG_VERSION"),
         esc(guid)
     ));
     h.push_str(if t.is_static {
-        "<p>Static scene: solved when initialization ends; the outputs are constant and <code>fmi2DoStep</code> only advances time.</p>\n"
+        "<p>Static scene (quasi-static FMU): solved when initialization ends, and again at a step after an input or \
+         <code>load_scale</code> changed, from the last equilibrium; otherwise a step only advances the time.</p>\n"
     } else {
         "<p>Dynamic scene: each <code>fmi2DoStep</code> integrates with HHT in internal steps of <code>analysis.dt</code>, \
-         halving them when Newton fails. A step that cannot be completed returns <code>fmi2Discard</code> with \
-         <code>fmi2Terminated</code> true and the state at the step's start. Force and moment inputs are held constant \
-         over a communication step; motion inputs are interpolated linearly across it.</p>\n"
+         halving them when Newton fails. A step that cannot be completed returns Discard with the state at the \
+         step's start. An input's value set before a step is its value at the step's start: force and moment inputs \
+         hold it (or follow the derivative given to <code>fmi2SetRealInputDerivatives</code>); motion inputs move \
+         continuously, extrapolated with that derivative or the slope from the previous communication point.</p>\n"
     });
     h.push_str(
         "<p>Parameters are applied when initialization ends; only <code>load_scale</code> is tunable between steps. \
