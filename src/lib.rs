@@ -95,6 +95,8 @@ pub mod fmi_internals {
     pub use crate::fmi::{Instance, InstantiateError, Logger, Mode, Sink, Snapshot, Table};
 }
 
+pub mod modal;
+pub mod results;
 pub mod run;
 pub mod scene;
 mod simulation;

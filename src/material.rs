@@ -47,6 +47,17 @@ impl Material {
         Material { e: [e; 3], nu: [nu; 3], g: [g; 3], rho }
     }
 
+    /// Whether the constants are those of an isotropic material (equal moduli and Poisson
+    /// ratios, G = E / (2 (1 + nu)) to 1e-12 relative).
+    pub fn is_isotropic(&self) -> bool {
+        let [e, _, _] = self.e;
+        let nu = self.nu[0];
+        let g = e / (2.0 * (1.0 + nu));
+        self.e.iter().all(|&x| x == e)
+            && self.nu.iter().all(|&x| x == nu)
+            && self.g.iter().all(|&x| (x - g).abs() <= 1e-12 * g)
+    }
+
     /// Checks positivity of moduli and of the compliance matrix.
     pub fn validate(&self) -> Result<(), MaterialError> {
         let names = ["Ex", "Ey", "Ez"];

@@ -13,6 +13,8 @@ pub struct RunResult {
     /// CPU time of the calling thread over the run (s): on a loaded machine it leaves out the
     /// time the thread waited for a core.
     pub cpu_seconds: f64,
+    /// The modes of a modal analysis (its `rows` are those of the pre-load, if any).
+    pub modes: Option<crate::modal::Modes>,
 }
 
 /// CPU time of the calling thread (s).
@@ -24,12 +26,31 @@ pub fn thread_cpu_seconds() -> f64 {
 }
 
 /// Runs the scene's analysis to the end. `progress` is called with the fraction done.
-pub fn run(sim: &mut Simulation, mut progress: impl FnMut(f64)) -> Result<RunResult, SolveError> {
+pub fn run(sim: &mut Simulation, progress: impl FnMut(f64)) -> Result<RunResult, SolveError> {
+    run_observed(sim, progress, |_| {})
+}
+
+/// As [`run`], calling `on_row` with the simulation after every output row (communication
+/// point or load increment), e.g. to write results files.
+pub fn run_observed(
+    sim: &mut Simulation,
+    mut progress: impl FnMut(f64),
+    mut on_row: impl FnMut(&Simulation),
+) -> Result<RunResult, SolveError> {
     let start = std::time::Instant::now();
     let cpu0 = thread_cpu_seconds();
     let names = sim.output_names();
     let mut rows = Vec::new();
-    if let Some(d) = sim.dynamic_spec().cloned() {
+    let mut modes = None;
+    if let Some(m) = sim.modal_settings() {
+        if m.preload.is_some() {
+            sim.solve_static(|s, st| {
+                rows.push((st.load_factor, s.outputs()));
+                on_row(s);
+            })?;
+        }
+        modes = Some(sim.solve_modal()?);
+    } else if let Some(d) = sim.dynamic_spec().cloned() {
         sim.initialize()?;
         let interval = d.output_interval.unwrap_or(d.dt);
         let n = (d.t_end / interval - 1e-9).ceil().max(1.0) as usize;
@@ -40,12 +61,22 @@ pub fn run(sim: &mut Simulation, mut progress: impl FnMut(f64)) -> Result<RunRes
             let dt = target - sim.time();
             sim.advance(dt)?;
             rows.push((target, sim.outputs()));
+            on_row(sim);
             if k % 50 == 0 {
                 progress(k as f64 / n as f64);
             }
         }
     } else {
-        sim.solve_static(|s, st| rows.push((st.load_factor, s.outputs())))?;
+        sim.solve_static(|s, st| {
+            rows.push((st.load_factor, s.outputs()));
+            on_row(s);
+        })?;
     }
-    Ok(RunResult { names, rows, wall_seconds: start.elapsed().as_secs_f64(), cpu_seconds: thread_cpu_seconds() - cpu0 })
+    Ok(RunResult {
+        names,
+        rows,
+        wall_seconds: start.elapsed().as_secs_f64(),
+        cpu_seconds: thread_cpu_seconds() - cpu0,
+        modes,
+    })
 }

@@ -70,6 +70,11 @@ impl Simulation {
         let analysis = match &model.analysis {
             Analysis::Dynamic(d) => Analyses::Dynamic(Box::new(Hht::new(d.clone(), &model, &state)?)),
             Analysis::Static(s) => Analyses::Static(Box::new(Statics::new(s.clone(), &model, &state)?)),
+            // the pre-load's static solve (one increment when none is asked for: not used)
+            Analysis::Modal(m) => {
+                let s = m.preload.clone().unwrap_or(crate::modal::NO_PRELOAD);
+                Analyses::Static(Box::new(Statics::new(s, &model, &state)?))
+            }
         };
         Ok(Simulation { model, asm, newton, analysis, state, stats: Stats::default(), memory })
     }
@@ -257,6 +262,6 @@ fn tangent_unsymmetric(model: &Model) -> bool {
     let unsymmetric = model.section.damping != 0.0 || follower;
     match &model.analysis {
         Analysis::Dynamic(d) => unsymmetric && d.integrator.tangent == TangentKind::Exact,
-        Analysis::Static(_) => unsymmetric,
+        Analysis::Static(_) | Analysis::Modal(_) => unsymmetric,
     }
 }

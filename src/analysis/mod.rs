@@ -4,6 +4,7 @@
 //! problem, the driver, the state and the work counters.
 
 pub(crate) mod hht;
+pub mod modal;
 pub(crate) mod newton;
 pub(crate) mod statics;
 
@@ -78,7 +79,7 @@ impl State {
         let ndof = model.ndof();
         let h0 = match &model.analysis {
             Analysis::Dynamic(d) => d.dt,
-            Analysis::Static(_) => 1.0,
+            Analysis::Static(_) | Analysis::Modal(_) => 1.0,
         };
         let what = "state vectors";
         Ok(State {
@@ -163,6 +164,8 @@ pub enum SolveError {
     TimeResolution { t: f64, h: f64 },
     /// The scene's analysis does not fit the call (e.g. `step` on a static scene).
     WrongAnalysis(&'static str),
+    /// A modal analysis failed.
+    Modal(modal::ModalError),
 }
 
 impl std::fmt::Display for SolveError {
@@ -180,6 +183,7 @@ impl std::fmt::Display for SolveError {
                  64-bit float (t + h == t); start nearer t = 0 or use a larger step"
             ),
             SolveError::WrongAnalysis(s) => write!(f, "{s}"),
+            SolveError::Modal(e) => write!(f, "{e}"),
         }
     }
 }

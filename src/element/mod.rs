@@ -2,6 +2,7 @@
 //! reference geometry and frames, ANS and EAS strains, force/tangent kernel, mass and gravity.
 
 pub mod kernel;
+pub mod recovery;
 pub mod reference;
 pub mod shape;
 

@@ -283,15 +283,30 @@ fn fiber_frame(j: &M3, theta: f64) -> [V3; 3] {
 
 /// What the quadrature points of one ply share: its stiffness (fibre frame), the EAS
 /// transformation at the element centre and the centre's Jacobian determinant.
-struct PlyFrame {
-    cmat: [[f64; 6]; 6],
+pub(crate) struct PlyFrame {
+    pub cmat: [[f64; 6]; 6],
     t0: [[f64; 6]; 6],
     detc: f64,
     angle: f64,
 }
 
+/// The reference transformations at one point of a ply: what turns the parametric strains and
+/// the EAS parameters into engineering strains in the ply's fibre frame.
+pub(crate) struct PointTransforms {
+    /// Jacobian columns X_xi, X_eta, X_zeta.
+    pub j: M3,
+    /// Coefficient vectors s_xi, s_eta, s_zeta.
+    pub s: [[f64; 8]; 3],
+    /// det J0.
+    pub det: f64,
+    /// Parametric to fibre-frame engineering strains (6x6).
+    pub t: [[f64; 6]; 6],
+    /// EAS modes in the fibre frame (6x5).
+    pub g: [[f64; 5]; 6],
+}
+
 impl PlyFrame {
-    fn new(q0: &[V3; 8], c: f64, layer: &crate::section::Layer) -> Result<PlyFrame, GeometryError> {
+    pub(crate) fn new(q0: &[V3; 8], c: f64, layer: &crate::section::Layer) -> Result<PlyFrame, GeometryError> {
         // Element-centre transformation for EAS, at the laminate's mid-surface (zeta = 0) with
         // this layer's ply angle.
         let (jc, _) = jacobian(q0, 0.0, 0.0, 0.0, c);
@@ -311,13 +326,7 @@ impl PlyFrame {
         (xi, eta, zeta): (f64, f64, f64),
         wq: f64,
     ) -> Result<PointRef, GeometryError> {
-        let (j, s) = jacobian(q0, xi, eta, zeta, c);
-        let det = det3_cols(&j);
-        if det.is_nan() || det <= 0.0 || !det.is_finite() {
-            return Err(GeometryError::NonPositiveJacobian { xi, eta, zeta, det });
-        }
-        let gc = inv3_cols(&j).unwrap();
-        let t = strain_transform(&gc, &fiber_frame(&j, self.angle));
+        let PointTransforms { j, s, det, t, g } = self.transforms(q0, c, (xi, eta, zeta))?;
         let cmat = &self.cmat;
         // c_par = T^T C T
         let mut ct = [[0.0; 6]; 6];
@@ -332,7 +341,6 @@ impl PlyFrame {
                 c_par[a][b] = (0..6).map(|k| t[k][a] * ct[k][b]).sum();
             }
         }
-        let g = self.eas_modes(xi, eta, zeta, det);
         let mut cg = [[0.0; 5]; 6];
         for a in 0..6 {
             for b in 0..5 {
@@ -352,6 +360,24 @@ impl PlyFrame {
             }
         }
         Ok(PointRef { s, w: wq * det, c_par, cg_par, gcg, r0: j, sv: values(xi, eta), aw: ans_weights(xi, eta) })
+    }
+
+    /// The Jacobian, the strain transformation and the EAS modes at (xi, eta, zeta).
+    pub(crate) fn transforms(
+        &self,
+        q0: &[V3; 8],
+        c: f64,
+        (xi, eta, zeta): (f64, f64, f64),
+    ) -> Result<PointTransforms, GeometryError> {
+        let (j, s) = jacobian(q0, xi, eta, zeta, c);
+        let det = det3_cols(&j);
+        if det.is_nan() || det <= 0.0 || !det.is_finite() {
+            return Err(GeometryError::NonPositiveJacobian { xi, eta, zeta, det });
+        }
+        let gc = inv3_cols(&j).ok_or(GeometryError::NonPositiveJacobian { xi, eta, zeta, det })?;
+        let t = strain_transform(&gc, &fiber_frame(&j, self.angle));
+        let g = self.eas_modes(xi, eta, zeta, det);
+        Ok(PointTransforms { j, s, det, t, g })
     }
 
     /// EAS: G = detJc/detJ * T0 * M(xi, eta, zeta). zeta is the laminate's thickness

@@ -277,6 +277,7 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
     match &scene.analysis {
         AnalysisSpec::Dynamic(d) => dynamic_params(&mut c, d),
         AnalysisSpec::Static(s) => static_params(&mut c, s),
+        AnalysisSpec::Modal(_) => {}
     }
     c.push(Candidate {
         name: "memory_limit".into(),
@@ -577,6 +578,9 @@ impl Table {
         let (is_static, stop_time, step_size) = match &scene.analysis {
             AnalysisSpec::Dynamic(d) => (false, d.t_end, scene.fmi.step_size.or(d.output_interval).unwrap_or(d.dt)),
             AnalysisSpec::Static(_) => (true, 1.0, scene.fmi.step_size.unwrap_or(0.1)),
+            AnalysisSpec::Modal(_) => {
+                return Err(TableError("scene field `analysis.modal`: a modal analysis has no time steps: run it with the CLI, an FMU needs a dynamic or static analysis".into()))
+            }
         };
         if !(step_size.is_finite() && step_size > 0.0) {
             return Err(TableError(format!("scene field `fmi.step_size`: value {step_size} must be finite and > 0")));

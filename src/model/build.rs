@@ -143,7 +143,7 @@ impl Model {
         let springs = build_springs(scene, &mesh, &node_sets);
         let outputs = build_outputs(scene, &node_sets, &map.constraints)?;
         let analysis = Analysis::from(&scene.analysis);
-        if matches!(analysis, Analysis::Static(_)) {
+        if matches!(analysis, Analysis::Static(_)) || matches!(&analysis, Analysis::Modal(m) if m.preload.is_some()) {
             check_held(&mesh, &map.dofs, &springs)?;
         }
         let total_mass = elements.iter().map(|e| e.mass).sum::<f64>() + point_mass.iter().sum::<f64>();

@@ -97,11 +97,28 @@ pub struct StaticSettings {
     pub min_increment: f64,
 }
 
+/// A modal analysis: the lowest natural frequencies and mode shapes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModalSettings {
+    /// Number of modes.
+    pub modes: usize,
+    /// Shift sigma of the shift-invert iteration (rad^2/s^2): the modes nearest it converge
+    /// first; None: just below zero (all modes from the lowest).
+    pub shift: Option<f64>,
+    /// Linearise about the converged state of this static solve (stress stiffening) instead
+    /// of the reference.
+    pub preload: Option<StaticSettings>,
+    /// Relative change of the Ritz values at convergence.
+    pub tolerance: f64,
+    pub max_iterations: usize,
+}
+
 /// The analysis a model is built for.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Analysis {
     Dynamic(DynamicSettings),
     Static(StaticSettings),
+    Modal(ModalSettings),
 }
 
 impl From<scene::Quantity> for Quantity {
@@ -154,12 +171,25 @@ impl From<&scene::AnalysisSpec> for Analysis {
                 output_interval: d.output_interval,
                 integrator: HhtSettings::from(&d.integrator),
             }),
-            scene::AnalysisSpec::Static(s) => Analysis::Static(StaticSettings {
-                load_steps: s.load_steps,
-                max_iterations: s.max_iterations,
-                tolerance: s.tolerance,
-                min_increment: s.min_increment,
+            scene::AnalysisSpec::Static(s) => Analysis::Static(StaticSettings::from(s)),
+            scene::AnalysisSpec::Modal(m) => Analysis::Modal(ModalSettings {
+                modes: m.modes,
+                shift: m.shift.map(|f| (2.0 * std::f64::consts::PI * f).powi(2)),
+                preload: m.preload.as_ref().map(StaticSettings::from),
+                tolerance: m.tolerance,
+                max_iterations: m.max_iterations,
             }),
+        }
+    }
+}
+
+impl From<&scene::StaticSpec> for StaticSettings {
+    fn from(s: &scene::StaticSpec) -> Self {
+        StaticSettings {
+            load_steps: s.load_steps,
+            max_iterations: s.max_iterations,
+            tolerance: s.tolerance,
+            min_increment: s.min_increment,
         }
     }
 }

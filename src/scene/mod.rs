@@ -4,9 +4,11 @@
 
 pub mod mesh_file;
 mod overrides;
+pub mod results;
 mod validate;
 
 pub use overrides::apply_override;
+pub use results::{ResultField, ResultsSpec};
 pub use validate::SceneError;
 
 use serde::{Deserialize, Serialize};
@@ -84,6 +86,9 @@ pub struct Scene {
     /// refused before its large buffers are allocated.
     #[serde(default)]
     pub memory_limit: Option<f64>,
+    /// VTK output (ParaView): nothing is written without it ([`results::ResultsSpec`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub results: Option<ResultsSpec>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -420,6 +425,38 @@ pub struct OutputSpec {
 pub enum AnalysisSpec {
     Dynamic(DynamicSpec),
     Static(StaticSpec),
+    Modal(ModalSpec),
+}
+
+fn def_modes() -> usize {
+    6
+}
+fn def_modal_tol() -> f64 {
+    1e-10
+}
+fn def_modal_maxit() -> usize {
+    500
+}
+
+/// A modal analysis: the lowest natural frequencies and mode shapes (docs/scene.md).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModalSpec {
+    /// Number of modes (1..=1000).
+    #[serde(default = "def_modes")]
+    pub modes: usize,
+    /// Shift frequency (Hz, >= 0): the modes nearest it are found; default: from the lowest.
+    #[serde(default)]
+    pub shift: Option<f64>,
+    /// The static solve of the scene's loads whose converged state the modes are taken about
+    /// (stress stiffening); default: about the reference state, loads ignored.
+    #[serde(default)]
+    pub preload: Option<StaticSpec>,
+    /// Relative change of the frequencies squared at convergence.
+    #[serde(default = "def_modal_tol")]
+    pub tolerance: f64,
+    #[serde(default = "def_modal_maxit")]
+    pub max_iterations: usize,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

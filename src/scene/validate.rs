@@ -152,6 +152,9 @@ impl Scene {
         self.validate_loads()?;
         self.validate_masses_and_springs()?;
         self.validate_outputs(&constraints)?;
+        if let Some(r) = &self.results {
+            r.validate()?;
+        }
         self.validate_analysis()
     }
 
@@ -486,15 +489,34 @@ impl Scene {
                 positive("analysis.dynamic.integrator.min_step", it.min_step)?;
                 count("analysis.dynamic.integrator.max_iterations", it.max_iterations, 1, 1000)?;
             }
-            AnalysisSpec::Static(s) => {
-                count("analysis.static.load_steps", s.load_steps, 1, 100000)?;
-                count("analysis.static.max_iterations", s.max_iterations, 1, 1000)?;
-                positive("analysis.static.tolerance", s.tolerance)?;
-                positive("analysis.static.min_increment", s.min_increment)?;
+            AnalysisSpec::Static(s) => static_spec("analysis.static", s)?,
+            AnalysisSpec::Modal(m) => {
+                count("analysis.modal.modes", m.modes, 1, 1000)?;
+                if let Some(f) = m.shift {
+                    if !(f.is_finite() && f >= 0.0) {
+                        return Err(SceneError::new(
+                            "analysis.modal.shift",
+                            format!("value {f} is not allowed: must be a finite frequency >= 0 (Hz)"),
+                        ));
+                    }
+                }
+                positive("analysis.modal.tolerance", m.tolerance)?;
+                count("analysis.modal.max_iterations", m.max_iterations, 1, 100000)?;
+                if let Some(s) = &m.preload {
+                    static_spec("analysis.modal.preload", s)?;
+                }
             }
         }
         Ok(())
     }
+}
+
+/// The settings of a static solve at `path`.
+fn static_spec(path: &str, s: &StaticSpec) -> Result<(), SceneError> {
+    count(&format!("{path}.load_steps"), s.load_steps, 1, 100000)?;
+    count(&format!("{path}.max_iterations"), s.max_iterations, 1, 1000)?;
+    positive(&format!("{path}.tolerance"), s.tolerance)?;
+    positive(&format!("{path}.min_increment"), s.min_increment)
 }
 
 /// The lengths of the element's products (m): `small`, the shortest element edge or the

@@ -2,8 +2,12 @@
 //! [--quiet]`, `package`, `bench`, `extremes` and `completions`.
 
 use ancf_shell::linsolve::Method;
+use ancf_shell::modal::{write_modes_csv, Modes};
 use ancf_shell::model::Model;
-use ancf_shell::{run, RunResult, Scene, Simulation};
+use ancf_shell::results::ResultsWriter;
+use ancf_shell::run::run_observed;
+use ancf_shell::scene::ResultsSpec;
+use ancf_shell::{RunResult, Scene, Simulation};
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -54,6 +58,10 @@ struct RunArgs {
     /// No progress display (shown on stderr only when it is a terminal).
     #[arg(short, long)]
     quiet: bool,
+    /// Writes VTK results (ParaView: DIR/<name>.pvd) into DIR: the scene's `results` block
+    /// with this directory, or every row and field when the scene has none.
+    #[arg(long, value_name = "DIR")]
+    results: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -123,14 +131,23 @@ fn main() -> ExitCode {
     }
 }
 
-/// The simulation of a scene, with the linear-solver override applied.
-fn simulation(args: &RunArgs) -> Result<Simulation, String> {
+/// The simulation of a scene, with the linear-solver override applied, and its results
+/// writer when the scene or `--results` asks for one.
+fn simulation(args: &RunArgs) -> Result<(Simulation, Option<ResultsWriter>), String> {
     let scene = Scene::load(&args.scene, &args.sets).map_err(|e| e.to_string())?;
     let built = match linear_method_override() {
         Some(m) => Model::new(&scene).and_then(|model| Simulation::with_linear_method(model, m)),
         None => Simulation::new(&scene),
     };
-    built.map_err(|e| e.to_string())
+    let sim = built.map_err(|e| e.to_string())?;
+    let name = scene.name.as_deref();
+    let writer = match (&scene.results, &args.results) {
+        (Some(spec), Some(dir)) => Some(ResultsWriter::in_dir(spec, name, dir)),
+        (Some(spec), None) => Some(ResultsWriter::new(spec, name)),
+        (None, Some(dir)) => Some(ResultsWriter::in_dir(&ResultsSpec::in_directory("."), name, dir)),
+        (None, None) => None,
+    };
+    Ok((sim, writer.transpose().map_err(|e| e.to_string())?))
 }
 
 /// The progress bar of a run on stderr: hidden with `--quiet` and when stderr is no terminal.
@@ -146,23 +163,84 @@ fn progress_bar(quiet: bool) -> ProgressBar {
 }
 
 fn cmd_run(args: &RunArgs) -> ExitCode {
-    let mut sim = match simulation(args) {
+    let (mut sim, mut writer) = match simulation(args) {
         Ok(s) => s,
         Err(e) => return fail(&e),
     };
     let bar = progress_bar(args.quiet);
-    let result = run(&mut sim, |f| bar.set_position((1000.0 * f).round() as u64));
+    let mut write_error = None;
+    // the initial state, unless the run only finds modes about it
+    let steps = sim.modal_settings().is_none_or(|m| m.preload.is_some());
+    if let (Some(w), true) = (writer.as_mut(), steps) {
+        write_error = w.write(&sim).err();
+    }
+    let result = run_observed(
+        &mut sim,
+        |f| bar.set_position((1000.0 * f).round() as u64),
+        |s| {
+            if let (Some(w), None) = (writer.as_mut(), &write_error) {
+                write_error = w.row(s).err();
+            }
+        },
+    );
     bar.finish_and_clear();
     let res = match result {
         Ok(r) => r,
         Err(e) => return fail(&format!("{e}")),
     };
+    if let Some(e) = write_error {
+        return fail(&e.to_string());
+    }
+    if let Some(modes) = &res.modes {
+        return modal_outputs(args, &sim, &res, modes, writer.as_ref());
+    }
     if let Some(p) = &args.out {
         if let Err(e) = write_csv(p, &res) {
             return fail(&format!("cannot write {}: {e}", p.display()));
         }
     }
-    summary(&args.scene, &sim, &res, args.out.as_deref());
+    summary(&args.scene, &sim, &res, args.out.as_deref(), writer.as_ref());
+    ExitCode::SUCCESS
+}
+
+/// A modal run: the modes table as CSV (`--out`), the mode shapes as VTK (results), and the
+/// printed table.
+fn modal_outputs(
+    args: &RunArgs,
+    sim: &Simulation,
+    res: &RunResult,
+    modes: &Modes,
+    writer: Option<&ResultsWriter>,
+) -> ExitCode {
+    if let Some(p) = &args.out {
+        let written = std::fs::File::create(p)
+            .map_err(|e| e.to_string())
+            .and_then(|f| write_modes_csv(std::io::BufWriter::new(f), modes).map_err(|e| e.to_string()));
+        if let Err(e) = written {
+            return fail(&format!("cannot write {}: {e}", p.display()));
+        }
+    }
+    let shapes = match writer.map(|w| w.write_modes(sim, modes)).transpose() {
+        Ok(p) => p,
+        Err(e) => return fail(&e.to_string()),
+    };
+    summary(&args.scene, sim, res, None, None);
+    println!("modes        {} ({} subspace iterations)", modes.omega2.len(), modes.iterations);
+    println!(
+        "  {:>4} {:>14} {:>14} {:>9} {:>9} {:>9}",
+        "mode", "frequency Hz", "period s", "mass x", "mass y", "mass z"
+    );
+    for i in 0..modes.omega2.len() {
+        let f = modes.frequency(i);
+        let m = modes.mass_fractions[i];
+        println!("  {:>4} {f:>14.6} {:>14.6} {:>9.4} {:>9.4} {:>9.4}", i + 1, 1.0 / f, m[0], m[1], m[2]);
+    }
+    if let Some(p) = &args.out {
+        println!("csv          {}", p.display());
+    }
+    if let Some(p) = shapes {
+        println!("mode shapes  {}", p.display());
+    }
     ExitCode::SUCCESS
 }
 
@@ -173,7 +251,7 @@ fn write_csv(path: &Path, res: &RunResult) -> Result<(), String> {
 }
 
 /// Prints the size, the solver counters, the times and the final outputs of a run.
-fn summary(scene: &Path, sim: &Simulation, res: &RunResult, out: Option<&Path>) {
+fn summary(scene: &Path, sim: &Simulation, res: &RunResult, out: Option<&Path>, results: Option<&ResultsWriter>) {
     let st = &sim.stats;
     let (nodes, elements, unknowns) = sim.size();
     println!("scene        {}", scene.display());
@@ -198,6 +276,9 @@ fn summary(scene: &Path, sim: &Simulation, res: &RunResult, out: Option<&Path>) 
     }
     if let Some(p) = out {
         println!("csv          {}", p.display());
+    }
+    if let Some(w) = results {
+        println!("results      {} ({} steps)", w.collection().display(), w.written().len());
     }
 }
 
