@@ -2,7 +2,8 @@
 //! reactions of constraints, energies). The CLI writes them as CSV (the tools crate).
 
 use crate::math::*;
-use crate::model::Quantity;
+use crate::model::{PlyTarget, Quantity};
+use crate::results::Face;
 use crate::simulation::Simulation;
 
 impl Simulation {
@@ -38,7 +39,29 @@ impl Simulation {
             }
             Quantity::KineticEnergy => self.asm.kinetic_energy(&self.model, &s.v),
             Quantity::StrainEnergy => s.strain_energy,
+            Quantity::PlyStrain | Quantity::PlyStress | Quantity::VonMises | Quantity::EnergyDensity => {
+                self.ply_output(o.quantity, o.ply.as_ref(), c)
+            }
         }
+    }
+
+    /// The largest value of a ply quantity over its elements (NaN for a state the recovery
+    /// cannot evaluate: reported as a non-finite output).
+    fn ply_output(&self, q: Quantity, target: Option<&PlyTarget>, c: usize) -> f64 {
+        let Some(t) = target else { return f64::NAN };
+        let face = if t.top { Face::Top } else { Face::Bottom };
+        let mut best = f64::NEG_INFINITY;
+        for &e in &t.elements {
+            let Some(r) = self.ply_state(e, t.layer, face) else { return f64::NAN };
+            let v = match q {
+                Quantity::PlyStrain => r.strain[c],
+                Quantity::PlyStress => r.stress[c],
+                Quantity::VonMises => r.von_mises(),
+                _ => r.energy_density,
+            };
+            best = best.max(v);
+        }
+        best
     }
 
     /// Index of the first output that is not finite, if any (no allocation: the FMU checks it

@@ -81,6 +81,7 @@ impl Hht {
     pub fn new(settings: DynamicSettings, model: &crate::model::Model, template: &State) -> Result<Hht, AllocError> {
         let ndof = model.ndof();
         let needs_final_eval = settings.integrator.alpha != 0.0
+            || model.reactions_wanted
             || model.outputs.iter().any(|o| {
                 matches!(o.quantity, Quantity::ReactionForce | Quantity::ReactionMoment | Quantity::StrainEnergy)
             });

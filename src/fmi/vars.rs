@@ -470,6 +470,8 @@ fn output_unit(q: Quantity) -> Option<&'static str> {
         Quantity::ReactionForce => Some("N"),
         Quantity::ReactionMoment => Some("N.m"),
         Quantity::KineticEnergy | Quantity::StrainEnergy => Some("J"),
+        Quantity::PlyStrain => None,
+        Quantity::PlyStress | Quantity::VonMises | Quantity::EnergyDensity => Some("Pa"),
     }
 }
 

@@ -115,6 +115,25 @@ fn component(c: &Option<String>) -> usize {
     }
 }
 
+/// Index of a ply strain or stress component `11, 22, 12, 33, 13, 23`.
+fn ply_component(c: &Option<String>) -> usize {
+    ["11", "22", "12", "33", "13", "23"].iter().position(|n| Some(*n) == c.as_deref()).unwrap_or(0)
+}
+
+/// The elements, ply and face of output `i` when it is a ply quantity (element indices
+/// checked against the mesh).
+fn ply_target(i: usize, o: &crate::scene::OutputSpec, count: usize) -> Result<Option<PlyTarget>, SceneError> {
+    let Some(elements) = &o.elements else { return Ok(None) };
+    if let Some(bad) = elements.iter().find(|&&e| e >= count) {
+        return Err(SceneError::new(
+            &format!("outputs.{i}.elements"),
+            format!("element {bad} does not exist: the mesh has {count} elements (0..={})", count.saturating_sub(1)),
+        ));
+    }
+    let top = o.face == Some(crate::scene::PlyFace::Top);
+    Ok(Some(PlyTarget { elements: elements.clone(), layer: o.ply.unwrap_or(0), top }))
+}
+
 impl Model {
     /// Builds the model from a scene (validated first), unless its memory estimate exceeds
     /// the limit (the scene's `memory_limit` or what the process may allocate): that is
@@ -141,7 +160,7 @@ impl Model {
             }
         }
         let springs = build_springs(scene, &mesh, &node_sets);
-        let outputs = build_outputs(scene, &node_sets, &map.constraints)?;
+        let outputs = build_outputs(scene, &node_sets, &map.constraints, mesh.elements.len())?;
         let analysis = Analysis::from(&scene.analysis);
         if matches!(analysis, Analysis::Static(_)) || matches!(&analysis, Analysis::Modal(m) if m.preload.is_some()) {
             check_held(&mesh, &map.dofs, &springs)?;
@@ -164,6 +183,10 @@ impl Model {
             analysis,
             total_mass,
             threads: scene.threads,
+            reactions_wanted: scene
+                .results
+                .as_ref()
+                .is_some_and(|r| r.fields.contains(&crate::scene::ResultField::Reactions)),
             memory_limit,
             counts,
         })
@@ -437,6 +460,7 @@ fn build_outputs(
     scene: &Scene,
     node_sets: &BTreeMap<String, Vec<usize>>,
     constraints: &[Constraint],
+    elements: usize,
 ) -> Result<Vec<Output>, SceneError> {
     let mut outputs = Vec::new();
     for (i, o) in scene.outputs.iter().enumerate() {
@@ -460,9 +484,11 @@ fn build_outputs(
                     SceneError::new(&format!("outputs.{i}.constraint"), format!("no constraint is named '{c}'"))
                 })?
             }
-            Quantity::KineticEnergy | Quantity::StrainEnergy => 0,
+            _ => 0,
         };
-        outputs.push(Output { name: o.name.clone(), quantity, target, component: component(&o.component) });
+        let ply = ply_target(i, o, elements)?;
+        let component = if ply.is_some() { ply_component(&o.component) } else { component(&o.component) };
+        outputs.push(Output { name: o.name.clone(), quantity, target, component, ply });
     }
     Ok(outputs)
 }

@@ -132,6 +132,16 @@ pub struct Output {
     /// Node (node quantities) or constraint index (reactions).
     pub target: usize,
     pub component: usize,
+    /// Ply quantities: the elements (the largest value over them), the ply and its face.
+    pub ply: Option<PlyTarget>,
+}
+
+/// Where a ply output reads: element centres, a ply, its top (else bottom) face.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlyTarget {
+    pub elements: Vec<usize>,
+    pub layer: usize,
+    pub top: bool,
 }
 
 /// A model built from a scene.
@@ -160,6 +170,8 @@ pub struct Model {
     pub total_mass: f64,
     /// Threads for element evaluation.
     pub threads: usize,
+    /// The results files show reactions: every converged step books its forces.
+    pub reactions_wanted: bool,
     /// The memory the simulation may use (bytes), fixed when the model is built.
     pub memory_limit: Limit,
     /// The counts the memory estimates are made of.

@@ -22,6 +22,14 @@ pub enum Quantity {
     KineticEnergy,
     /// Elastic strain energy of the whole model (J).
     StrainEnergy,
+    /// A ply's Green-Lagrange strain component in its fibre frame (1).
+    PlyStrain,
+    /// A ply's 2nd Piola-Kirchhoff stress component in its fibre frame (Pa).
+    PlyStress,
+    /// A ply's von Mises stress (Pa).
+    VonMises,
+    /// A ply's strain energy density (J/m^3).
+    EnergyDensity,
 }
 
 /// How often the Newton matrix is rebuilt and factorized in a time step.
@@ -132,6 +140,10 @@ impl From<scene::Quantity> for Quantity {
             scene::Quantity::ReactionMoment => Quantity::ReactionMoment,
             scene::Quantity::KineticEnergy => Quantity::KineticEnergy,
             scene::Quantity::StrainEnergy => Quantity::StrainEnergy,
+            scene::Quantity::PlyStrain => Quantity::PlyStrain,
+            scene::Quantity::PlyStress => Quantity::PlyStress,
+            scene::Quantity::VonMises => Quantity::VonMises,
+            scene::Quantity::EnergyDensity => Quantity::EnergyDensity,
         }
     }
 }

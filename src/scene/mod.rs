@@ -402,6 +402,25 @@ pub enum Quantity {
     ReactionMoment,
     KineticEnergy,
     StrainEnergy,
+    /// Green-Lagrange strain of a ply in its fibre frame (component `11` ... `23`).
+    PlyStrain,
+    /// 2nd Piola-Kirchhoff stress of a ply in its fibre frame (Pa).
+    PlyStress,
+    /// Von Mises equivalent of a ply's stress (Pa).
+    VonMises,
+    /// Strain energy density of a ply (J/m^3).
+    EnergyDensity,
+}
+
+/// Which face of a ply a ply output reads.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlyFace {
+    /// Towards zeta = -1.
+    #[default]
+    Bottom,
+    /// Towards zeta = +1.
+    Top,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -415,9 +434,19 @@ pub struct OutputSpec {
     /// Constraint name (reaction quantities).
     #[serde(default)]
     pub constraint: Option<String>,
-    /// x, y or z (vector quantities).
+    /// x, y or z (vector quantities); 11, 22, 12, 33, 13 or 23 (ply strain and stress).
     #[serde(default)]
     pub component: Option<String>,
+    /// Elements (indices in mesh order) of a ply quantity: its value at the element's centre,
+    /// the largest over the list.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elements: Option<Vec<usize>>,
+    /// The ply (index in `layers`) of a ply quantity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ply: Option<usize>,
+    /// The ply's face of a ply quantity (default bottom).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub face: Option<PlyFace>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -432,7 +432,14 @@ impl Scene {
                 ));
             }
             onames.push(&o.name);
-            let vector = !matches!(o.quantity, Quantity::KineticEnergy | Quantity::StrainEnergy);
+            let ply = matches!(
+                o.quantity,
+                Quantity::PlyStrain | Quantity::PlyStress | Quantity::VonMises | Quantity::EnergyDensity
+            );
+            if ply {
+                self.validate_ply_output(&p, o)?;
+            }
+            let vector = !ply && !matches!(o.quantity, Quantity::KineticEnergy | Quantity::StrainEnergy);
             if vector {
                 match o.component.as_deref() {
                     Some("x") | Some("y") | Some("z") => {}
@@ -460,6 +467,38 @@ impl Scene {
                     None => return Err(SceneError::new(&format!("{p}.constraint"), "a reaction needs a `constraint`")),
                 },
                 _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// A ply output: its elements, ply and component (the element indices are checked against
+    /// the mesh when the model is built).
+    fn validate_ply_output(&self, p: &str, o: &OutputSpec) -> Result<(), SceneError> {
+        if o.elements.as_ref().is_none_or(|e| e.is_empty()) {
+            return Err(SceneError::new(
+                &format!("{p}.elements"),
+                "a ply output needs `elements` (at least one index)",
+            ));
+        }
+        let ply = o.ply.unwrap_or(0);
+        if ply >= self.layers.len() {
+            return Err(SceneError::new(
+                &format!("{p}.ply"),
+                format!(
+                    "value {ply} is not allowed: the laminate has {} layers (0..={})",
+                    self.layers.len(),
+                    self.layers.len() - 1
+                ),
+            ));
+        }
+        if matches!(o.quantity, Quantity::PlyStrain | Quantity::PlyStress) {
+            let names = ["11", "22", "12", "33", "13", "23"];
+            if !o.component.as_deref().is_some_and(|c| names.contains(&c)) {
+                return Err(SceneError::new(
+                    &format!("{p}.component"),
+                    format!("value {:?} is not allowed: must be one of {}", o.component, names.join(", ")),
+                ));
             }
         }
         Ok(())

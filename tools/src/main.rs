@@ -134,19 +134,20 @@ fn main() -> ExitCode {
 /// The simulation of a scene, with the linear-solver override applied, and its results
 /// writer when the scene or `--results` asks for one.
 fn simulation(args: &RunArgs) -> Result<(Simulation, Option<ResultsWriter>), String> {
-    let scene = Scene::load(&args.scene, &args.sets).map_err(|e| e.to_string())?;
+    let mut scene = Scene::load(&args.scene, &args.sets).map_err(|e| e.to_string())?;
+    // `--results DIR`: the scene's block in DIR, or every row and field
+    if let Some(dir) = &args.results {
+        let dir = dir.to_string_lossy();
+        let mut spec = scene.results.take().unwrap_or_else(|| ResultsSpec::in_directory(&dir));
+        spec.directory = dir.into_owned();
+        scene.results = Some(spec);
+    }
     let built = match linear_method_override() {
         Some(m) => Model::new(&scene).and_then(|model| Simulation::with_linear_method(model, m)),
         None => Simulation::new(&scene),
     };
     let sim = built.map_err(|e| e.to_string())?;
-    let name = scene.name.as_deref();
-    let writer = match (&scene.results, &args.results) {
-        (Some(spec), Some(dir)) => Some(ResultsWriter::in_dir(spec, name, dir)),
-        (Some(spec), None) => Some(ResultsWriter::new(spec, name)),
-        (None, Some(dir)) => Some(ResultsWriter::in_dir(&ResultsSpec::in_directory("."), name, dir)),
-        (None, None) => None,
-    };
+    let writer = scene.results.as_ref().map(|spec| ResultsWriter::new(spec, scene.name.as_deref()));
     Ok((sim, writer.transpose().map_err(|e| e.to_string())?))
 }
 
