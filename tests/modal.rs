@@ -1,0 +1,59 @@
+//! Modal analysis of the Iso plate (the bundled 1 x 1 x 0.01 m cantilever) against the
+//! square cantilever plate's published frequencies, with mesh refinement, and the scene's
+//! modal settings refused with the field named.
+
+use ancf_shell::{Scene, Simulation};
+
+/// Leissa (1969, NASA SP-160), square cantilever plate (C-F-F-F), nu = 0.3: the frequency
+/// parameters lambda = omega a^2 sqrt(rho h / D) of the five lowest modes (Ritz values).
+const LEISSA: [f64; 5] = [3.492, 8.525, 21.43, 27.33, 31.11];
+
+fn modal_iso(n: usize) -> Vec<f64> {
+    let sets = [format!("mesh.plate.nx={n}"), format!("mesh.plate.ny={n}")];
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/iso_plate_modal.json");
+    let mut scene = Scene::load(&path, &sets).unwrap();
+    scene.results = None;
+    let mut sim = Simulation::new(&scene).unwrap();
+    let modes = sim.solve_modal().unwrap();
+    (0..5).map(|i| modes.frequency(i)).collect()
+}
+
+/// lambda of a frequency (Hz) of the Iso plate: E = 2.1e8 Pa, nu = 0.3, h = 0.01 m,
+/// rho = 500 kg/m^3, a = 1 m.
+fn lambda(f: f64) -> f64 {
+    let d = 2.1e8 * 0.01f64.powi(3) / (12.0 * (1.0 - 0.09));
+    2.0 * std::f64::consts::PI * f / (d / (500.0 * 0.01)).sqrt()
+}
+
+#[test]
+fn iso_plate_frequencies_converge_to_the_published_ones() {
+    let coarse = modal_iso(8);
+    let fine = modal_iso(16);
+    for k in 0..5 {
+        let (lc, lf) = (lambda(coarse[k]), lambda(fine[k]));
+        let err = (lf - LEISSA[k]) / LEISSA[k];
+        // measured: -0.53 %, -0.11 %, +0.18 %, +0.09 %, +0.23 % at 16x16
+        assert!(err.abs() < 0.01, "mode {}: lambda {lf:.4} vs Leissa {} ({:+.2} %)", k + 1, LEISSA[k], 100.0 * err);
+        // refinement changes the frequencies less and less: 16x16 is nearer 32x32's than 8x8
+        assert!((lf - lc).abs() < 0.05 * LEISSA[k], "mode {}: {lc} -> {lf}", k + 1);
+    }
+    let finer = modal_iso(32);
+    for k in 0..5 {
+        let (lc, lf, l2) = (lambda(coarse[k]), lambda(fine[k]), lambda(finer[k]));
+        assert!((l2 - lf).abs() < (lf - lc).abs(), "mode {}: {lc} -> {lf} -> {l2} does not converge", k + 1);
+    }
+}
+
+#[test]
+fn modal_settings_are_checked() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/iso_plate_modal.json");
+    let e = Scene::load(&path, &["analysis.modal.modes=0".into()]).unwrap_err();
+    assert_eq!(e.path, "analysis.modal.modes");
+    let e = Scene::load(&path, &["analysis.modal.shift=-1".into()]).unwrap_err();
+    assert_eq!(e.path, "analysis.modal.shift");
+    assert!(e.message.contains("-1"), "{}", e.message);
+    let e = Scene::load(&path, &["results.every=0".into()]).unwrap_err();
+    assert_eq!(e.path, "results.every");
+    let e = Scene::load(&path, &["results.name=\"a/b\"".into()]).unwrap_err();
+    assert_eq!(e.path, "results.name");
+}
