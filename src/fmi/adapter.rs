@@ -21,9 +21,10 @@
 
 use super::logger::{Cat, Logger};
 use super::machine::Mode;
-use super::types::fmi2OK;
+use super::types::{fmi2OK, fmi2Warning};
 use super::vars::{ParamTarget, Role, Table, VarType, Variability};
 use crate::model::{InputKind, Load, ModelError};
+use crate::results::ResultsWriter;
 use crate::scene::Scene;
 use crate::simulation::{Simulation, State, Stats};
 use std::path::{Path, PathBuf};
@@ -210,12 +211,14 @@ pub(crate) struct Adapter {
     /// The state and counters before the step in progress (buffers reused by every
     /// `fmi2DoStep`, so that a step allocates nothing once they have their sizes).
     step_backup: Option<(State, Stats)>,
+    /// The scene's VTK results (a failure to write is logged, never fatal to a step).
+    results: Option<ResultsWriter>,
 }
 
 impl Adapter {
     pub(crate) fn new(scene: Scene, scene_json: serde_json::Value, table: Table) -> Adapter {
         let run = Run::fresh(&table);
-        Adapter { scene, scene_json, table, run, sim: None, base_loads: Vec::new(), step_backup: None }
+        Adapter { scene, scene_json, table, run, sim: None, base_loads: Vec::new(), step_backup: None, results: None }
     }
 
     pub(crate) fn table(&self) -> &Table {
@@ -341,6 +344,9 @@ impl Adapter {
                 self.table.vars[self.table.outputs[bad]].name
             ));
         }
+        self.results = ResultsWriter::logged(self.scene.results.as_ref(), self.scene.name.as_deref(), &sim, |e| {
+            log.log(fmi2Warning, Cat::Warning, e)
+        });
         self.sim = Some(sim);
         self.base_loads = base;
         self.run.prepared = Some(key);
@@ -536,6 +542,9 @@ impl Adapter {
                         s.cutbacks - stats_before.cutbacks
                     );
                     log.log(fmi2OK, Cat::Solver, &msg);
+                }
+                if let Some(Err(e)) = self.results.as_mut().map(|w| w.row(sim)) {
+                    log.log(fmi2Warning, Cat::Warning, &e.to_string());
                 }
                 self.run.last_successful_time = target;
                 self.step_completed(tc);

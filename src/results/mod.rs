@@ -75,6 +75,28 @@ impl ResultsWriter {
         })
     }
 
+    /// For the FMU: the writer of the scene's block (`spec`) with the initial state written,
+    /// or None (no block, or the directory cannot be made: `warn` hears why, and every later
+    /// failure to write goes to the caller of [`ResultsWriter::row`]).
+    pub fn logged(
+        spec: Option<&ResultsSpec>,
+        scene_name: Option<&str>,
+        sim: &Simulation,
+        mut warn: impl FnMut(&str),
+    ) -> Option<ResultsWriter> {
+        let mut w = match ResultsWriter::new(spec?, scene_name) {
+            Ok(w) => w,
+            Err(e) => {
+                warn(&format!("{e}; no results are written"));
+                return None;
+            }
+        };
+        if let Err(e) = w.write(sim) {
+            warn(&e.to_string());
+        }
+        Some(w)
+    }
+
     /// The `.pvd` collection of the mid-surface.
     pub fn collection(&self) -> PathBuf {
         self.dir.join(format!("{}.pvd", self.name))

@@ -139,3 +139,52 @@ def test_modal_mode_shapes(tmp_path):
     x = vtk_to_numpy(g.GetPoints().GetData())[:, 0]
     assert np.all(shape[x == 0.0] == 0.0)
     assert np.argmax(np.abs(shape[:, 2])) in np.where(x == 1.0)[0]
+
+
+def test_fmu_writes_the_scenes_results(tmp_path):
+    """An FMU built from a scene with a results block writes the collection relative to the
+    master's working directory while fmpy steps it."""
+    import os
+    from fmpy import simulate_fmu
+    scene = iso_plate({"directory": "fmu_results", "every": 5}, t_end=0.05)
+    src = tmp_path / "iso_results.json"
+    src.write_text(json.dumps(scene))
+    fmu = tmp_path / "iso_results.fmu"
+    args = [str(cli_path()), "package", str(src), "--out", str(fmu)]
+    if os.environ.get("ANCF_SHELL_LIB"):
+        args += ["--lib", os.environ["ANCF_SHELL_LIB"]]
+    subprocess.run(args, check=True, capture_output=True)
+    work = tmp_path / "master"
+    work.mkdir()
+    cwd = os.getcwd()
+    os.chdir(work)
+    try:
+        res = simulate_fmu(str(fmu), stop_time=0.05, output_interval=0.001)
+    finally:
+        os.chdir(cwd)
+    sets = ET.parse(work / "fmu_results" / "iso_plate.pvd").getroot().findall("./Collection/DataSet")
+    times = [float(d.get("timestep")) for d in sets]
+    np.testing.assert_allclose(times, [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05], atol=1e-9)
+    g = read_vtu(work / "fmu_results" / sets[-1].get("file"))
+    np.testing.assert_allclose(vtk_to_numpy(g.GetPoints().GetData())[24],
+                               [res["tip.x"][-1], res["tip.y"][-1], res["tip.z"][-1]], rtol=1e-8)
+
+
+def test_fmu_step_goes_on_when_results_cannot_be_written(tmp_path):
+    import os
+    from fmpy import simulate_fmu
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    scene = iso_plate({"directory": str(blocker / "sub")}, t_end=0.01)
+    src = tmp_path / "iso_results.json"
+    src.write_text(json.dumps(scene))
+    fmu = tmp_path / "iso_bad.fmu"
+    args = [str(cli_path()), "package", str(src), "--out", str(fmu)]
+    if os.environ.get("ANCF_SHELL_LIB"):
+        args += ["--lib", os.environ["ANCF_SHELL_LIB"]]
+    subprocess.run(args, check=True, capture_output=True)
+    messages = []
+    res = simulate_fmu(str(fmu), stop_time=0.01, output_interval=0.001,
+                       logger=lambda *a: messages.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
+    assert abs(res["time"][-1] - 0.01) < 1e-12
+    assert any("no results are written" in m for m in messages), messages
