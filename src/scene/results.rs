@@ -43,6 +43,9 @@ impl ResultField {
 fn all_fields() -> Vec<ResultField> {
     ResultField::ALL.to_vec()
 }
+fn directory_default() -> String {
+    "results".into()
+}
 fn every_default() -> usize {
     1
 }
@@ -52,7 +55,8 @@ fn every_default() -> usize {
 #[serde(deny_unknown_fields)]
 pub struct ResultsSpec {
     /// Directory of the files: relative to the working directory of the process (the CLI's,
-    /// or the FMU master's), or absolute. Created when missing.
+    /// or the FMU master's), or absolute. Created when missing. Default `results`.
+    #[serde(default = "directory_default")]
     pub directory: String,
     /// File name stem: `<name>.pvd`, `<name>_000001.vtu`, ...; default the scene's `name`,
     /// else `results`.
