@@ -2,8 +2,8 @@
 //! GUID.
 //!
 //! The description is written by the packager (the tools crate) only, not by the FMU at run
-//! time: the writer, and quick-xml with it, is part of the `internals` feature, so the shipped
-//! library has neither.
+//! time: the writer is part of the `internals` feature (the shipped library links quick-xml
+//! for its VTK results only).
 
 // The model identifier is named by the packager only.
 #![cfg_attr(not(feature = "internals"), allow(dead_code))]

@@ -217,12 +217,13 @@ fn the_closure_has_the_solver_crates_and_none_of_the_tools() {
     let m = metadata();
     let names: BTreeSet<String> =
         linked(&m).iter().map(|p| m.packages[p]["name"].as_str().unwrap().to_string()).collect();
-    // the solver, the FMU's GUID and state checksum, the mesh-file readers (Gmsh, Abaqus)
-    for must in ["faer", "nalgebra", "serde", "serde_json", "sha2", "libc", "mshio", "csv", "shlex"] {
+    // the solver, the FMU's GUID and state checksum, the mesh-file readers (Gmsh, Abaqus), the
+    // VTK results writer (quick-xml)
+    for must in ["faer", "nalgebra", "serde", "serde_json", "sha2", "libc", "mshio", "csv", "shlex", "quick-xml"] {
         assert!(names.contains(must), "{must} is missing: {names:?}");
     }
-    // tools-only, optional (the packager's XML writer), build-time or compiler-only crates
-    for never in ["zip", "clap", "indicatif", "quick-xml", "serde_derive", "ancf-shell"] {
+    // tools-only, build-time or compiler-only crates
+    for never in ["zip", "clap", "indicatif", "serde_derive", "ancf-shell"] {
         assert!(!names.contains(never), "{never} is not linked into the library: {names:?}");
     }
 }
