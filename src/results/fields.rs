@@ -102,8 +102,8 @@ fn nodal(model: &Model, all: &[f64], at: usize, minus: Option<&[V3]>) -> Vec<f64
 /// (`ply<l>_bottom_stress`, ...) as cell data.
 pub fn mid_surface(src: &FieldSource) -> Result<Grid, String> {
     let model = src.model;
-    let mut g = Grid::default();
-    g.points = (0..model.mesh.num_nodes()).map(|i| [src.x[6 * i], src.x[6 * i + 1], src.x[6 * i + 2]]).collect();
+    let points = (0..model.mesh.num_nodes()).map(|i| [src.x[6 * i], src.x[6 * i + 1], src.x[6 * i + 2]]).collect();
+    let mut g = Grid { points, ..Grid::default() };
     for nodes in &model.mesh.elements {
         g.add_cell(VTK_QUAD, nodes);
     }

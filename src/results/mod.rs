@@ -121,7 +121,7 @@ impl ResultsWriter {
                 }
                 due
             }
-            None => self.rows % self.every == 0,
+            None => self.rows.is_multiple_of(self.every),
         };
         if due {
             self.write(sim)?;
