@@ -4,14 +4,10 @@
 
 use crate::analysis::modal;
 pub use crate::analysis::modal::Modes;
-use crate::model::settings::{Analysis, ModalSettings, StaticSettings};
+use crate::model::settings::{Analysis, ModalSettings};
 use crate::model::Dof;
 use crate::problem::Problem;
 use crate::simulation::{Simulation, SolveError};
-
-/// The static settings a modal simulation carries when it has no pre-load (never solved).
-pub(crate) const NO_PRELOAD: StaticSettings =
-    StaticSettings { load_steps: 1, max_iterations: 30, tolerance: 1e-10, min_increment: 1e-6 };
 
 impl Simulation {
     /// The modal settings of a modal scene (None for dynamic and static scenes).

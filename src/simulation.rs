@@ -72,7 +72,7 @@ impl Simulation {
             Analysis::Static(s) => Analyses::Static(Box::new(Statics::new(s.clone(), &model, &state)?)),
             // the pre-load's static solve (one increment when none is asked for: not used)
             Analysis::Modal(m) => {
-                let s = m.preload.clone().unwrap_or(crate::modal::NO_PRELOAD);
+                let s = m.preload.clone().unwrap_or(crate::model::StaticSettings::NO_PRELOAD);
                 Analyses::Static(Box::new(Statics::new(s, &model, &state)?))
             }
         };

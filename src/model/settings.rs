@@ -121,6 +121,12 @@ pub struct ModalSettings {
     pub max_iterations: usize,
 }
 
+impl StaticSettings {
+    /// The static settings a modal simulation carries when it has no pre-load (never solved).
+    pub const NO_PRELOAD: StaticSettings =
+        StaticSettings { load_steps: 1, max_iterations: 30, tolerance: 1e-10, min_increment: 1e-6 };
+}
+
 /// The analysis a model is built for.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Analysis {
