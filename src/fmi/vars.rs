@@ -535,6 +535,10 @@ fn quantity_words(q: Quantity) -> &'static str {
         Quantity::ReactionMoment => "reaction moment about the centre",
         Quantity::KineticEnergy => "kinetic energy of the whole model",
         Quantity::StrainEnergy => "strain energy of the whole model",
+        Quantity::PlyStrain => "ply strain in the fibre frame (largest over the elements)",
+        Quantity::PlyStress => "ply stress in the fibre frame (largest over the elements)",
+        Quantity::VonMises => "von Mises stress of a ply (largest over the elements)",
+        Quantity::EnergyDensity => "strain energy density of a ply (largest over the elements)",
     }
 }
 
