@@ -57,3 +57,39 @@ fn modal_settings_are_checked() {
     let e = Scene::load(&path, &["results.name=\"a/b\"".into()]).unwrap_err();
     assert_eq!(e.path, "results.name");
 }
+
+/// The first bending frequency of a cantilever strip pre-loaded by an axial tip force P
+/// (static solve, then the modes about it: stress stiffening) against Galef's relation
+/// `(f / f0)^2 = 1 + P / P_cr` with the Euler load `P_cr = pi^2 E I / (4 L^2)` (P > 0 tension).
+#[test]
+fn axial_preload_stiffens_and_softens_a_cantilever() {
+    let (l, b, h, e): (f64, f64, f64, f64) = (1.0, 0.05, 0.01, 2.1e11);
+    let pcr = std::f64::consts::PI.powi(2) * e * b * h.powi(3) / 12.0 / (4.0 * l * l);
+    let first = |p: f64| {
+        let scene = serde_json::json!({
+            "mesh": { "plate": { "length_x": l, "length_y": b, "nx": 32, "ny": 1 } },
+            "materials": { "m": { "isotropic": { "E": e, "nu": 0.0, "rho": 7800.0 } } },
+            "layers": [ { "material": "m", "thickness": h } ],
+            "node_sets": {
+                "clamp": { "box": { "min": [-1e-9, -1.0, -1.0], "max": [1e-9, 1.0, 1.0] } },
+                "tip": { "box": { "min": [l - 1e-9, -1.0, -1.0], "max": [l + 1e-9, 1.0, 1.0] } }
+            },
+            "constraints": [ { "fix": { "set": "clamp", "dofs": "all" } } ],
+            "loads": [ { "nodal_force": { "set": "tip", "force": [p / 2.0, 0.0, 0.0] } } ],
+            "analysis": { "modal": { "modes": 3, "preload": { "load_steps": 2 } } }
+        });
+        let mut sim = Simulation::new(&Scene::from_value(scene).unwrap()).unwrap();
+        sim.solve_static(|_, _| {}).unwrap();
+        let modes = sim.solve_modal().unwrap();
+        (0..3).find(|&k| modes.mass_fractions[k][2] > 0.1).map(|k| modes.frequency(k)).unwrap()
+    };
+    let f0 = first(0.0);
+    for ratio in [0.5, -0.3] {
+        let f = first(ratio * pcr);
+        let want = 1.0 + ratio;
+        let got = (f / f0).powi(2);
+        // Galef's relation is itself approximate for a cantilever; measured 1.4497 vs 1.5
+        // (tension 0.5 P_cr) and 0.7160 vs 0.7 (compression 0.3 P_cr)
+        assert!((got - want).abs() < 0.05 * want, "P = {ratio} P_cr: (f/f0)^2 = {got:.4} vs Galef {want:.4}");
+    }
+}
