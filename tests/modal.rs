@@ -93,3 +93,46 @@ fn axial_preload_stiffens_and_softens_a_cantilever() {
         assert!((got - want).abs() < 0.05 * want, "P = {ratio} P_cr: (f/f0)^2 = {got:.4} vs Galef {want:.4}");
     }
 }
+
+/// A simply supported square plate (positions held on all four edges, D free): the
+/// Navier frequencies `omega_mn = pi^2 (m^2 + n^2) / a^2 sqrt(D / (rho h))`; the (1, 2) and
+/// (2, 1) modes are a repeated pair, found as two.
+fn simply_supported(n: usize) -> Vec<f64> {
+    let scene = serde_json::json!({
+        "mesh": { "plate": { "length_x": 1.0, "length_y": 1.0, "nx": n, "ny": n } },
+        "materials": { "m": { "isotropic": { "E": 2.1e8, "nu": 0.3, "rho": 500.0 } } },
+        "layers": [ { "material": "m", "thickness": 0.01 } ],
+        "node_sets": {
+            "x0": { "box": { "min": [-1e-9, -1.0, -1.0], "max": [1e-9, 2.0, 1.0] } },
+            "x1": { "box": { "min": [1.0 - 1e-9, -1.0, -1.0], "max": [1.0 + 1e-9, 2.0, 1.0] } },
+            "y0": { "box": { "min": [0.01, -1e-9, -1.0], "max": [0.99, 1e-9, 1.0] } },
+            "y1": { "box": { "min": [0.01, 1.0 - 1e-9, -1.0], "max": [0.99, 1.0 + 1e-9, 1.0] } }
+        },
+        "constraints": [
+            { "fix": { "name": "a", "set": "x0", "dofs": "position" } },
+            { "fix": { "name": "b", "set": "x1", "dofs": "position" } },
+            { "fix": { "name": "c", "set": "y0", "dofs": "position" } },
+            { "fix": { "name": "d", "set": "y1", "dofs": "position" } }
+        ],
+        "analysis": { "modal": { "modes": 4 } }
+    });
+    let mut sim = Simulation::new(&Scene::from_value(scene).unwrap()).unwrap();
+    let modes = sim.solve_modal().unwrap();
+    (0..4).map(|i| modes.frequency(i)).collect()
+}
+
+#[test]
+fn simply_supported_plate_converges_to_navier() {
+    let d = 2.1e8 * 0.01f64.powi(3) / (12.0 * (1.0 - 0.09));
+    let navier = |m: f64, k: f64| std::f64::consts::PI * (m * m + k * k) / 2.0 * (d / 5.0).sqrt();
+    let want = [navier(1.0, 1.0), navier(1.0, 2.0), navier(2.0, 1.0)];
+    let coarse = simply_supported(8);
+    let fine = simply_supported(16);
+    for k in 0..3 {
+        let (ec, ef) = ((coarse[k] - want[k]) / want[k], (fine[k] - want[k]) / want[k]);
+        // measured at 16x16: +0.35 % (1, 1), +1.48 % (1, 2) and (2, 1)
+        assert!(ef.abs() < 0.02, "mode {}: {} Hz vs Navier {} Hz", k + 1, fine[k], want[k]);
+        assert!(ef.abs() < 0.5 * ec.abs(), "mode {}: error {ec} at 8x8, {ef} at 16x16", k + 1);
+    }
+    assert!((fine[1] - fine[2]).abs() < 1e-6 * fine[1], "the (1, 2) / (2, 1) pair: {fine:?}");
+}
