@@ -44,6 +44,23 @@ fn iso_plate_frequencies_converge_to_the_published_ones() {
     }
 }
 
+/// With a shift the modes nearest it are found: the Iso plate's third and fourth (4x4: 7.62
+/// and 9.33 Hz) about 8.5 Hz, the same frequencies as from the lowest.
+#[test]
+fn a_shift_finds_the_modes_nearest_it() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/iso_plate_modal.json");
+    let sets = |more: &[&str]| -> Vec<String> {
+        ["mesh.plate.nx=4", "mesh.plate.ny=4"].iter().chain(more).map(|s| s.to_string()).collect()
+    };
+    let all = Simulation::new(&Scene::load(&path, &sets(&[])).unwrap()).unwrap().solve_modal().unwrap();
+    let scene = Scene::load(&path, &sets(&["analysis.modal.shift=8.5", "analysis.modal.modes=2"])).unwrap();
+    let near = Simulation::new(&scene).unwrap().solve_modal().unwrap();
+    for (k, want) in [(0, 2), (1, 3)] {
+        let (got, want) = (near.frequency(k), all.frequency(want));
+        assert!((got - want).abs() < 1e-8 * want, "{got} Hz vs {want} Hz");
+    }
+}
+
 #[test]
 fn modal_settings_are_checked() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/iso_plate_modal.json");

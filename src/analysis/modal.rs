@@ -144,8 +144,8 @@ fn gram(x: &[Vec<f64>], y: &[Vec<f64>]) -> DMatrix<f64> {
     g
 }
 
-/// The Ritz pairs of `(a, b)` (b positive definite): eigenvalues ascending and the
-/// b-orthonormal coefficient vectors as columns.
+/// The Ritz pairs of `(a, b)` (b positive definite): eigenvalues by magnitude (nearest the
+/// shift first) and the b-orthonormal coefficient vectors as columns.
 fn ritz(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), ModalError> {
     let chol = b
         .clone()
@@ -158,7 +158,7 @@ fn ritz(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), 
     let c = 0.5 * (&c + c.transpose());
     let eig = SymmetricEigen::new(c);
     let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
-    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    order.sort_by(|&i, &j| eig.eigenvalues[i].abs().total_cmp(&eig.eigenvalues[j].abs()));
     let q = linv.transpose() * &eig.eigenvectors;
     let vals = order.iter().map(|&i| eig.eigenvalues[i]).collect();
     let vecs = DMatrix::from_fn(q.nrows(), order.len(), |r, c| q[(r, order[c])]);
@@ -222,8 +222,11 @@ pub(crate) fn solve(
             settings.max_iterations
         )));
     }
-    xs.truncate(nmodes);
-    let omega2 = mu[..nmodes].iter().map(|m| m + sigma).collect();
+    // the N nearest the shift, lowest first
+    let mut order: Vec<usize> = (0..nmodes).collect();
+    order.sort_by(|&i, &j| mu[i].total_cmp(&mu[j]));
+    let omega2: Vec<f64> = order.iter().map(|&i| mu[i] + sigma).collect();
+    let xs: Vec<Vec<f64>> = order.iter().map(|&i| std::mem::take(&mut xs[i])).collect();
     let mass_fractions = mass_fractions(problem, &pencil, &xs);
     Ok(Modes { omega2, shapes: xs, mass_fractions, iterations, shift: sigma })
 }
