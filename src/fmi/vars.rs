@@ -277,6 +277,7 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
     match &scene.analysis {
         AnalysisSpec::Dynamic(d) => dynamic_params(&mut c, d),
         AnalysisSpec::Static(s) => static_params(&mut c, s),
+        AnalysisSpec::Modal(_) => {}
     }
     c.push(Candidate {
         name: "memory_limit".into(),
@@ -469,6 +470,8 @@ fn output_unit(q: Quantity) -> Option<&'static str> {
         Quantity::ReactionForce => Some("N"),
         Quantity::ReactionMoment => Some("N.m"),
         Quantity::KineticEnergy | Quantity::StrainEnergy => Some("J"),
+        Quantity::PlyStrain => None,
+        Quantity::PlyStress | Quantity::VonMises | Quantity::EnergyDensity => Some("Pa"),
     }
 }
 
@@ -532,6 +535,10 @@ fn quantity_words(q: Quantity) -> &'static str {
         Quantity::ReactionMoment => "reaction moment about the centre",
         Quantity::KineticEnergy => "kinetic energy of the whole model",
         Quantity::StrainEnergy => "strain energy of the whole model",
+        Quantity::PlyStrain => "ply strain in the fibre frame (largest over the elements)",
+        Quantity::PlyStress => "ply stress in the fibre frame (largest over the elements)",
+        Quantity::VonMises => "von Mises stress of a ply (largest over the elements)",
+        Quantity::EnergyDensity => "strain energy density of a ply (largest over the elements)",
     }
 }
 
@@ -577,6 +584,9 @@ impl Table {
         let (is_static, stop_time, step_size) = match &scene.analysis {
             AnalysisSpec::Dynamic(d) => (false, d.t_end, scene.fmi.step_size.or(d.output_interval).unwrap_or(d.dt)),
             AnalysisSpec::Static(_) => (true, 1.0, scene.fmi.step_size.unwrap_or(0.1)),
+            AnalysisSpec::Modal(_) => {
+                return Err(TableError("scene field `analysis.modal`: a modal analysis has no time steps: run it with the CLI, an FMU needs a dynamic or static analysis".into()))
+            }
         };
         if !(step_size.is_finite() && step_size > 0.0) {
             return Err(TableError(format!("scene field `fmi.step_size`: value {step_size} must be finite and > 0")));

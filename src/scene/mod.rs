@@ -4,9 +4,11 @@
 
 pub mod mesh_file;
 mod overrides;
+pub mod results;
 mod validate;
 
 pub use overrides::apply_override;
+pub use results::{ResultField, ResultsSpec};
 pub use validate::SceneError;
 
 use serde::{Deserialize, Serialize};
@@ -84,6 +86,9 @@ pub struct Scene {
     /// refused before its large buffers are allocated.
     #[serde(default)]
     pub memory_limit: Option<f64>,
+    /// VTK output (ParaView): nothing is written without it ([`results::ResultsSpec`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub results: Option<ResultsSpec>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -397,6 +402,25 @@ pub enum Quantity {
     ReactionMoment,
     KineticEnergy,
     StrainEnergy,
+    /// Green-Lagrange strain of a ply in its fibre frame (component `11` ... `23`).
+    PlyStrain,
+    /// 2nd Piola-Kirchhoff stress of a ply in its fibre frame (Pa).
+    PlyStress,
+    /// Von Mises equivalent of a ply's stress (Pa).
+    VonMises,
+    /// Strain energy density of a ply (J/m^3).
+    EnergyDensity,
+}
+
+/// Which face of a ply a ply output reads.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlyFace {
+    /// Towards zeta = -1.
+    #[default]
+    Bottom,
+    /// Towards zeta = +1.
+    Top,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -410,9 +434,19 @@ pub struct OutputSpec {
     /// Constraint name (reaction quantities).
     #[serde(default)]
     pub constraint: Option<String>,
-    /// x, y or z (vector quantities).
+    /// x, y or z (vector quantities); 11, 22, 12, 33, 13 or 23 (ply strain and stress).
     #[serde(default)]
     pub component: Option<String>,
+    /// Elements (indices in mesh order) of a ply quantity: its value at the element's centre,
+    /// the largest over the list.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elements: Option<Vec<usize>>,
+    /// The ply (index in `layers`) of a ply quantity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ply: Option<usize>,
+    /// The ply's face of a ply quantity (default bottom).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub face: Option<PlyFace>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -420,6 +454,38 @@ pub struct OutputSpec {
 pub enum AnalysisSpec {
     Dynamic(DynamicSpec),
     Static(StaticSpec),
+    Modal(ModalSpec),
+}
+
+fn def_modes() -> usize {
+    6
+}
+fn def_modal_tol() -> f64 {
+    1e-10
+}
+fn def_modal_maxit() -> usize {
+    500
+}
+
+/// A modal analysis: the lowest natural frequencies and mode shapes (docs/scene.md).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModalSpec {
+    /// Number of modes (1..=1000).
+    #[serde(default = "def_modes")]
+    pub modes: usize,
+    /// Shift frequency (Hz, >= 0): the modes nearest it are found; default: from the lowest.
+    #[serde(default)]
+    pub shift: Option<f64>,
+    /// The static solve of the scene's loads whose converged state the modes are taken about
+    /// (stress stiffening); default: about the reference state, loads ignored.
+    #[serde(default)]
+    pub preload: Option<StaticSpec>,
+    /// Relative change of the frequencies squared at convergence.
+    #[serde(default = "def_modal_tol")]
+    pub tolerance: f64,
+    #[serde(default = "def_modal_maxit")]
+    pub max_iterations: usize,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -152,6 +152,9 @@ impl Scene {
         self.validate_loads()?;
         self.validate_masses_and_springs()?;
         self.validate_outputs(&constraints)?;
+        if let Some(r) = &self.results {
+            r.validate()?;
+        }
         self.validate_analysis()
     }
 
@@ -429,7 +432,14 @@ impl Scene {
                 ));
             }
             onames.push(&o.name);
-            let vector = !matches!(o.quantity, Quantity::KineticEnergy | Quantity::StrainEnergy);
+            let ply = matches!(
+                o.quantity,
+                Quantity::PlyStrain | Quantity::PlyStress | Quantity::VonMises | Quantity::EnergyDensity
+            );
+            if ply {
+                self.validate_ply_output(&p, o)?;
+            }
+            let vector = !ply && !matches!(o.quantity, Quantity::KineticEnergy | Quantity::StrainEnergy);
             if vector {
                 match o.component.as_deref() {
                     Some("x") | Some("y") | Some("z") => {}
@@ -462,6 +472,38 @@ impl Scene {
         Ok(())
     }
 
+    /// A ply output: its elements, ply and component (the element indices are checked against
+    /// the mesh when the model is built).
+    fn validate_ply_output(&self, p: &str, o: &OutputSpec) -> Result<(), SceneError> {
+        if o.elements.as_ref().is_none_or(|e| e.is_empty()) {
+            return Err(SceneError::new(
+                &format!("{p}.elements"),
+                "a ply output needs `elements` (at least one index)",
+            ));
+        }
+        let ply = o.ply.unwrap_or(0);
+        if ply >= self.layers.len() {
+            return Err(SceneError::new(
+                &format!("{p}.ply"),
+                format!(
+                    "value {ply} is not allowed: the laminate has {} layers (0..={})",
+                    self.layers.len(),
+                    self.layers.len() - 1
+                ),
+            ));
+        }
+        if matches!(o.quantity, Quantity::PlyStrain | Quantity::PlyStress) {
+            let names = ["11", "22", "12", "33", "13", "23"];
+            if !o.component.as_deref().is_some_and(|c| names.contains(&c)) {
+                return Err(SceneError::new(
+                    &format!("{p}.component"),
+                    format!("value {:?} is not allowed: must be one of {}", o.component, names.join(", ")),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The analysis settings and the memory limit.
     fn validate_analysis(&self) -> Result<(), SceneError> {
         if let Some(m) = self.memory_limit {
@@ -486,15 +528,34 @@ impl Scene {
                 positive("analysis.dynamic.integrator.min_step", it.min_step)?;
                 count("analysis.dynamic.integrator.max_iterations", it.max_iterations, 1, 1000)?;
             }
-            AnalysisSpec::Static(s) => {
-                count("analysis.static.load_steps", s.load_steps, 1, 100000)?;
-                count("analysis.static.max_iterations", s.max_iterations, 1, 1000)?;
-                positive("analysis.static.tolerance", s.tolerance)?;
-                positive("analysis.static.min_increment", s.min_increment)?;
+            AnalysisSpec::Static(s) => static_spec("analysis.static", s)?,
+            AnalysisSpec::Modal(m) => {
+                count("analysis.modal.modes", m.modes, 1, 1000)?;
+                if let Some(f) = m.shift {
+                    if !(f.is_finite() && f >= 0.0) {
+                        return Err(SceneError::new(
+                            "analysis.modal.shift",
+                            format!("value {f} is not allowed: must be a finite frequency >= 0 (Hz)"),
+                        ));
+                    }
+                }
+                positive("analysis.modal.tolerance", m.tolerance)?;
+                count("analysis.modal.max_iterations", m.max_iterations, 1, 100000)?;
+                if let Some(s) = &m.preload {
+                    static_spec("analysis.modal.preload", s)?;
+                }
             }
         }
         Ok(())
     }
+}
+
+/// The settings of a static solve at `path`.
+fn static_spec(path: &str, s: &StaticSpec) -> Result<(), SceneError> {
+    count(&format!("{path}.load_steps"), s.load_steps, 1, 100000)?;
+    count(&format!("{path}.max_iterations"), s.max_iterations, 1, 1000)?;
+    positive(&format!("{path}.tolerance"), s.tolerance)?;
+    positive(&format!("{path}.min_increment"), s.min_increment)
 }
 
 /// The lengths of the element's products (m): `small`, the shortest element edge or the
