@@ -22,6 +22,14 @@ pub enum Quantity {
     KineticEnergy,
     /// Elastic strain energy of the whole model (J).
     StrainEnergy,
+    /// A ply's Green-Lagrange strain component in its fibre frame (1).
+    PlyStrain,
+    /// A ply's 2nd Piola-Kirchhoff stress component in its fibre frame (Pa).
+    PlyStress,
+    /// A ply's von Mises stress (Pa).
+    VonMises,
+    /// A ply's strain energy density (J/m^3).
+    EnergyDensity,
 }
 
 /// How often the Newton matrix is rebuilt and factorized in a time step.
@@ -129,11 +137,40 @@ pub enum Geometry {
     Linear,
 }
 
+/// A modal analysis: the lowest natural frequencies and mode shapes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModalSettings {
+    /// Number of modes.
+    pub modes: usize,
+    /// Shift sigma of the shift-invert iteration (rad^2/s^2): the modes nearest it converge
+    /// first; None: just below zero (all modes from the lowest).
+    pub shift: Option<f64>,
+    /// Linearise about the converged state of this static solve (stress stiffening) instead
+    /// of the reference.
+    pub preload: Option<StaticSettings>,
+    /// Relative change of the Ritz values at convergence.
+    pub tolerance: f64,
+    pub max_iterations: usize,
+}
+
+impl StaticSettings {
+    /// The static settings a modal simulation carries when it has no pre-load (never solved).
+    pub const NO_PRELOAD: StaticSettings = StaticSettings {
+        load_steps: 1,
+        max_iterations: 30,
+        tolerance: 1e-10,
+        min_increment: 1e-6,
+        geometry: Geometry::Nonlinear,
+        arc_length: None,
+    };
+}
+
 /// The analysis a model is built for.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Analysis {
     Dynamic(DynamicSettings),
     Static(StaticSettings),
+    Modal(ModalSettings),
 }
 
 impl From<scene::Quantity> for Quantity {
@@ -147,6 +184,10 @@ impl From<scene::Quantity> for Quantity {
             scene::Quantity::ReactionMoment => Quantity::ReactionMoment,
             scene::Quantity::KineticEnergy => Quantity::KineticEnergy,
             scene::Quantity::StrainEnergy => Quantity::StrainEnergy,
+            scene::Quantity::PlyStrain => Quantity::PlyStrain,
+            scene::Quantity::PlyStress => Quantity::PlyStress,
+            scene::Quantity::VonMises => Quantity::VonMises,
+            scene::Quantity::EnergyDensity => Quantity::EnergyDensity,
         }
     }
 }
@@ -186,29 +227,42 @@ impl From<&scene::AnalysisSpec> for Analysis {
                 output_interval: d.output_interval,
                 integrator: HhtSettings::from(&d.integrator),
             }),
-            scene::AnalysisSpec::Static(s) => Analysis::Static(StaticSettings {
-                load_steps: s.load_steps,
-                max_iterations: s.max_iterations,
-                tolerance: s.tolerance,
-                min_increment: s.min_increment,
-                geometry: match s.geometry {
-                    scene::Geometry::Nonlinear => Geometry::Nonlinear,
-                    scene::Geometry::Linear => Geometry::Linear,
+            scene::AnalysisSpec::Static(s) => Analysis::Static(StaticSettings::from(s)),
+            scene::AnalysisSpec::Modal(m) => Analysis::Modal(ModalSettings {
+                modes: m.modes,
+                shift: m.shift.map(|f| (2.0 * std::f64::consts::PI * f).powi(2)),
+                preload: m.preload.as_ref().map(StaticSettings::from),
+                tolerance: m.tolerance,
+                max_iterations: m.max_iterations,
+            }),
+        }
+    }
+}
+
+impl From<&scene::StaticSpec> for StaticSettings {
+    fn from(s: &scene::StaticSpec) -> Self {
+        StaticSettings {
+            load_steps: s.load_steps,
+            max_iterations: s.max_iterations,
+            tolerance: s.tolerance,
+            min_increment: s.min_increment,
+            geometry: match s.geometry {
+                scene::Geometry::Nonlinear => Geometry::Nonlinear,
+                scene::Geometry::Linear => Geometry::Linear,
+            },
+            arc_length: (s.control != scene::Control::Load).then(|| ArcLengthSettings {
+                psi: match s.arc_length.constraint {
+                    scene::ArcConstraint::Cylindrical => 0.0,
+                    scene::ArcConstraint::Spherical => 1.0,
                 },
-                arc_length: (s.control != scene::Control::Load).then(|| ArcLengthSettings {
-                    psi: match s.arc_length.constraint {
-                        scene::ArcConstraint::Cylindrical => 0.0,
-                        scene::ArcConstraint::Spherical => 1.0,
-                    },
-                    desired_iterations: s.arc_length.desired_iterations,
-                    max_ratio: s.arc_length.max_ratio,
-                    max_increments: s.arc_length.max_increments,
-                    max_load_factor: s.arc_length.max_load_factor,
-                    // the output index is resolved by the model builder
-                    stop: s.arc_length.stop_value.map(|v| (usize::MAX, v.abs())),
-                    // the coordinate is resolved by the model builder
-                    driven: s.displacement.as_ref().map(|d| (usize::MAX, d.target)),
-                }),
+                desired_iterations: s.arc_length.desired_iterations,
+                max_ratio: s.arc_length.max_ratio,
+                max_increments: s.arc_length.max_increments,
+                max_load_factor: s.arc_length.max_load_factor,
+                // the output index is resolved by the model builder
+                stop: s.arc_length.stop_value.map(|v| (usize::MAX, v.abs())),
+                // the coordinate is resolved by the model builder
+                driven: s.displacement.as_ref().map(|d| (usize::MAX, d.target)),
             }),
         }
     }
