@@ -107,6 +107,7 @@ impl Pencil {
         })
     }
 
+    #[cfg(feature = "internals")]
     fn k_times(&self, x: &[f64], y: &mut [f64]) {
         sparse_times(&self.col_ptr, &self.row_idx, &self.k, x, y);
     }
@@ -255,6 +256,7 @@ fn mass_fractions(problem: &Problem, pencil: &Pencil, shapes: &[Vec<f64>]) -> Ve
 
 /// Residual norms `|K phi - omega^2 M phi| / |K phi|` of the modes (for checks), on the
 /// problem linearised at `x`.
+#[cfg(feature = "internals")]
 pub(crate) fn residuals(
     problem: &mut Problem,
     x: &[f64],

@@ -99,6 +99,7 @@ impl<'a> Recovery<'a> {
     }
 
     /// The EAS parameters of each layer (for checks against the kernel's).
+    #[cfg(test)]
     pub fn alpha(&self) -> &[[f64; 5]] {
         &self.alpha
     }

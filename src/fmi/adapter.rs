@@ -344,7 +344,9 @@ impl Adapter {
                 self.table.vars[self.table.outputs[bad]].name
             ));
         }
-        self.results = ResultsWriter::logged(self.scene.results.as_ref(), self.scene.name.as_deref(), &sim, |e| {
+        // the state at the start time (a static scene: its equilibrium; every new one of a
+        // quasi-static step follows at the step's end)
+        self.results = ResultsWriter::logged(self.scene.results.as_ref(), self.scene.name.as_deref(), &sim, t0, |e| {
             log.log(fmi2Warning, Cat::Warning, e)
         });
         self.sim = Some(sim);
@@ -665,6 +667,9 @@ impl Adapter {
         match solved {
             Ok(n) => {
                 log.log(fmi2OK, Cat::Solver, &format!("static solution for the new inputs in {n} load increments"));
+                if let Some(Err(e)) = self.results.as_mut().map(|w| w.write_at(sim, target)) {
+                    log.log(fmi2Warning, Cat::Warning, &e.to_string());
+                }
                 self.run.prepared = Some((self.run.params.clone(), self.run.inputs.clone()));
                 Ok(())
             }

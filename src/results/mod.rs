@@ -75,13 +75,14 @@ impl ResultsWriter {
         })
     }
 
-    /// For the FMU: the writer of the scene's block (`spec`) with the initial state written,
-    /// or None (no block, or the directory cannot be made: `warn` hears why, and every later
+    /// For the FMU: the writer of the scene's block (`spec`) with the initial state written (at
+    /// the FMU's start time `t`, s), or None (no block, or the directory cannot be made: `warn` hears why, and every later
     /// failure to write goes to the caller of [`ResultsWriter::row`]).
     pub fn logged(
         spec: Option<&ResultsSpec>,
         scene_name: Option<&str>,
         sim: &Simulation,
+        t: f64,
         mut warn: impl FnMut(&str),
     ) -> Option<ResultsWriter> {
         let mut w = match ResultsWriter::new(spec?, scene_name) {
@@ -91,7 +92,7 @@ impl ResultsWriter {
                 return None;
             }
         };
-        if let Err(e) = w.write(sim) {
+        if let Err(e) = w.write_at(sim, t) {
             warn(&e.to_string());
         }
         Some(w)
@@ -131,20 +132,26 @@ impl ResultsWriter {
 
     /// Writes the current state now, at the simulation's time.
     pub fn write(&mut self, sim: &Simulation) -> Result<(), ResultsError> {
+        self.write_at(sim, sim.state.t)
+    }
+
+    /// Writes the current state now, listed at time `t` (s) in the collection (a quasi-static
+    /// FMU's equilibrium at the master's time; the static state's own time is its load factor).
+    pub fn write_at(&mut self, sim: &Simulation, t: f64) -> Result<(), ResultsError> {
         let s = &sim.state;
         let src = FieldSource { model: &sim.model, x: &s.x, v: &s.v, reactions: &s.reactions, fields: &self.fields };
         let index = self.steps.len();
         let grid = fields::mid_surface(&src).map_err(|m| self.error(&self.name, m))?;
         let file = format!("{}_{index:06}.vtu", self.name);
         self.grid_file(&file, &grid)?;
-        self.steps.push((s.t, file));
+        self.steps.push((t, file));
         let pvd = format!("{}.pvd", self.name);
         self.collection_file(&pvd, &self.steps)?;
         if self.solid {
             let grid = fields::solid(&src).map_err(|m| self.error(&self.name, m))?;
             let file = format!("{}_solid_{index:06}.vtu", self.name);
             self.grid_file(&file, &grid)?;
-            self.solid_steps.push((s.t, file));
+            self.solid_steps.push((t, file));
             let pvd = format!("{}_solid.pvd", self.name);
             self.collection_file(&pvd, &self.solid_steps)?;
         }

@@ -188,3 +188,41 @@ def test_fmu_step_goes_on_when_results_cannot_be_written(tmp_path):
                        logger=lambda *a: messages.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
     assert abs(res["time"][-1] - 0.01) < 1e-12
     assert any("no results are written" in m for m in messages), messages
+
+
+def test_quasi_static_fmu_writes_each_equilibrium(tmp_path):
+    """A static scene's FMU writes its first equilibrium at the start time and each new one
+    (after an input changed) at the end of that step; a step without a change writes nothing."""
+    import os
+    from conftest import Slave
+    scene = json.loads((ROOT / "tests" / "fmu" / "scenes" / "static_tip_input.json").read_text())
+    scene["results"] = {"directory": "qs_results"}
+    src = tmp_path / "static_results.json"
+    src.write_text(json.dumps(scene))
+    fmu = tmp_path / "static_results.fmu"
+    args = [str(cli_path()), "package", str(src), "--out", str(fmu)]
+    if os.environ.get("ANCF_SHELL_LIB"):
+        args += ["--lib", os.environ["ANCF_SHELL_LIB"]]
+    subprocess.run(args, check=True, capture_output=True)
+    work = tmp_path / "master"
+    work.mkdir()
+    cwd = os.getcwd()
+    os.chdir(work)
+    try:
+        s = Slave(str(fmu), name="qs")
+        s.init()
+        tips = [s.get("tip.z")[0]]
+        for k, fz in enumerate([-20.0, -20.0, 10.0]):
+            s.set(Fz=fz)
+            s.step(0.5, k)
+            tips.append(s.get("tip.z")[0])
+        s.free()
+    finally:
+        os.chdir(cwd)
+    sets = ET.parse(work / "qs_results" / "static_tip_input.pvd").getroot().findall("./Collection/DataSet")
+    times = [float(d.get("timestep")) for d in sets]
+    assert times == [0.0, 0.5, 1.5]  # no change in the step to 1.0: nothing new
+    for d, z in zip(sets, [tips[0], tips[1], tips[3]]):
+        g = read_vtu(work / "qs_results" / d.get("file"))
+        pz = vtk_to_numpy(g.GetPoints().GetData())[:, 2]
+        assert np.min(np.abs(pz - z)) < 1e-12
