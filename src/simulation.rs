@@ -152,12 +152,17 @@ impl Simulation {
             return Err(SolveError::WrongAnalysis("solve_static() needs a static analysis"));
         };
         st.start(&mut self.state);
+        let stop = st.stop_output();
         let mut steps = Vec::new();
         loop {
             let (Analyses::Static(st), mut cx) = self.split() else { unreachable!("checked above") };
             let Some(step) = st.next_increment(&mut cx)? else { break };
             on_step(self, &step);
             steps.push(step);
+            // an arc-length path stops where a named output reaches its target
+            if stop.is_some_and(|(i, v)| self.output(i).abs() >= v) {
+                break;
+            }
         }
         Ok(steps)
     }
@@ -182,6 +187,12 @@ impl Simulation {
             steps.push(step);
         }
         Ok(steps)
+    }
+
+    /// Whether the static analysis follows its path by arc length (the load factor is then
+    /// an unknown that may fall as well as rise).
+    pub fn is_path_following(&self) -> bool {
+        matches!(&self.analysis, Analyses::Static(st) if st.settings.arc_length.is_some())
     }
 
     /// Output names in the scene's order.

@@ -6,6 +6,7 @@
 pub(crate) mod hht;
 pub mod modal;
 pub(crate) mod newton;
+pub(crate) mod path;
 pub(crate) mod statics;
 
 use crate::assembly::{AssemblyError, LoadPoint};
@@ -270,6 +271,12 @@ impl Forces {
                 (_, true) => self.ma[g] + self.fi[g] - self.fe[g],
                 (_, false) => self.fi[g] - self.fe[g],
             };
+        }
+        // the masters of linked coordinates carry a share of the plane's reaction
+        for l in &problem.model.links {
+            for &(m, _) in l.masters() {
+                state.reactions[m] = self.fi[m] - self.fe[m];
+            }
         }
     }
 }

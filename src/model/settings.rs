@@ -103,6 +103,38 @@ pub struct StaticSettings {
     pub tolerance: f64,
     /// Smallest load increment the cut-back may reach.
     pub min_increment: f64,
+    /// Large displacements (load stepping) or the linear solve at the reference state.
+    pub geometry: Geometry,
+    /// Arc-length path following instead of load stepping.
+    pub arc_length: Option<ArcLengthSettings>,
+}
+
+/// Arc-length path following (Crisfield): the first arc length is the first load increment's;
+/// it adapts by sqrt(desired / iterations), between `min_increment` and `max_ratio` times the
+/// first, and halves on failure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArcLengthSettings {
+    /// The weight of the load term: 0 cylindrical, 1 spherical.
+    pub psi: f64,
+    pub desired_iterations: usize,
+    pub max_ratio: f64,
+    pub max_increments: usize,
+    pub max_load_factor: f64,
+    /// Output index and the magnitude at which the path stops.
+    pub stop: Option<(usize, f64)>,
+    /// Displacement control: the driven free coordinate (reduced index) and its target (m);
+    /// the increment is then a displacement of it instead of an arc length.
+    pub driven: Option<(usize, f64)>,
+}
+
+/// The kinematics of a static analysis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Geometry {
+    /// Large displacements: Newton on the nonlinear equilibrium, load stepped.
+    Nonlinear,
+    /// Small displacements: one solve `K0 u = f_ext` with the tangent at the reference state
+    /// and the loads at full value (dead, in their reference directions).
+    Linear,
 }
 
 /// A modal analysis: the lowest natural frequencies and mode shapes.
@@ -123,8 +155,14 @@ pub struct ModalSettings {
 
 impl StaticSettings {
     /// The static settings a modal simulation carries when it has no pre-load (never solved).
-    pub const NO_PRELOAD: StaticSettings =
-        StaticSettings { load_steps: 1, max_iterations: 30, tolerance: 1e-10, min_increment: 1e-6 };
+    pub const NO_PRELOAD: StaticSettings = StaticSettings {
+        load_steps: 1,
+        max_iterations: 30,
+        tolerance: 1e-10,
+        min_increment: 1e-6,
+        geometry: Geometry::Nonlinear,
+        arc_length: None,
+    };
 }
 
 /// The analysis a model is built for.
@@ -208,6 +246,24 @@ impl From<&scene::StaticSpec> for StaticSettings {
             max_iterations: s.max_iterations,
             tolerance: s.tolerance,
             min_increment: s.min_increment,
+            geometry: match s.geometry {
+                scene::Geometry::Nonlinear => Geometry::Nonlinear,
+                scene::Geometry::Linear => Geometry::Linear,
+            },
+            arc_length: (s.control != scene::Control::Load).then(|| ArcLengthSettings {
+                psi: match s.arc_length.constraint {
+                    scene::ArcConstraint::Cylindrical => 0.0,
+                    scene::ArcConstraint::Spherical => 1.0,
+                },
+                desired_iterations: s.arc_length.desired_iterations,
+                max_ratio: s.arc_length.max_ratio,
+                max_increments: s.arc_length.max_increments,
+                max_load_factor: s.arc_length.max_load_factor,
+                // the output index is resolved by the model builder
+                stop: s.arc_length.stop_value.map(|v| (usize::MAX, v.abs())),
+                // the coordinate is resolved by the model builder
+                driven: s.displacement.as_ref().map(|d| (usize::MAX, d.target)),
+            }),
         }
     }
 }

@@ -246,8 +246,49 @@ pub enum DofSelection {
     Gradient,
 }
 
-fn dof_all() -> DofSelection {
-    DofSelection::All
+fn dof_all() -> Dofs {
+    Dofs::Named(DofSelection::All)
+}
+
+/// The coordinates a `fix` or `prescribed_motion` holds: a named group, or a list of the
+/// node's coordinate names `x, y, z, Dx, Dy, Dz` (position and transverse gradient).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(untagged)]
+pub enum Dofs {
+    Named(DofSelection),
+    List(Vec<String>),
+}
+
+/// The names of a node's six coordinates, in storage order.
+pub const COORDINATE_NAMES: [&str; 6] = ["x", "y", "z", "Dx", "Dy", "Dz"];
+
+impl Dofs {
+    /// The node-local coordinate indices (0..6, ascending, no duplicates); the error names the
+    /// list entry that is not a coordinate name or repeats one.
+    pub fn indices(&self) -> Result<Vec<usize>, (usize, String)> {
+        match self {
+            Dofs::Named(DofSelection::All) => Ok((0..6).collect()),
+            Dofs::Named(DofSelection::Position) => Ok((0..3).collect()),
+            Dofs::Named(DofSelection::Gradient) => Ok((3..6).collect()),
+            Dofs::List(v) => {
+                let mut out = Vec::with_capacity(v.len());
+                for (k, name) in v.iter().enumerate() {
+                    let Some(d) = COORDINATE_NAMES.iter().position(|c| c == name) else {
+                        return Err((k, format!("'{name}' is not a coordinate name (x, y, z, Dx, Dy, Dz)")));
+                    };
+                    if out.contains(&d) {
+                        return Err((k, format!("coordinate '{name}' is listed twice")));
+                    }
+                    out.push(d);
+                }
+                if out.is_empty() {
+                    return Err((0, "the list names no coordinate".into()));
+                }
+                out.sort_unstable();
+                Ok(out)
+            }
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -260,7 +301,7 @@ pub enum ConstraintSpec {
         name: Option<String>,
         set: String,
         #[serde(default = "dof_all")]
-        dofs: DofSelection,
+        dofs: Dofs,
     },
     /// Rigid motion of a node set: x = c + p(t) + R(t) (X - c), D = R(t) D0.
     PrescribedMotion {
@@ -268,7 +309,7 @@ pub enum ConstraintSpec {
         name: Option<String>,
         set: String,
         #[serde(default = "dof_all")]
-        dofs: DofSelection,
+        dofs: Dofs,
         /// Rotation centre c (m); default: centroid of the set.
         #[serde(default)]
         center: Option<[f64; 3]>,
@@ -289,6 +330,39 @@ pub enum ConstraintSpec {
         #[serde(default)]
         angle_input: Option<String>,
     },
+    /// A symmetry plane through `point` with normal `normal` (any direction, normalized):
+    /// holds n . (x - X) = 0 and n . D = n . D0 on its nodes, exactly (the constrained
+    /// combination is eliminated).
+    Symmetry {
+        #[serde(default)]
+        name: Option<String>,
+        /// The nodes on the plane; default: every node within `tolerance` of the plane.
+        #[serde(default)]
+        set: Option<String>,
+        /// A point of the plane (m).
+        point: [f64; 3],
+        /// The plane's normal (any non-zero length; normalized).
+        normal: [f64; 3],
+        /// Distance from the plane (m) within which a node is on it; default 1e-6 of the
+        /// mesh's extent.
+        #[serde(default)]
+        tolerance: Option<f64>,
+    },
+}
+
+impl ConstraintSpec {
+    /// The constraint's name: its `name`, else its node set, else `symmetry.<i>` (`i` its
+    /// index in `constraints`).
+    pub fn display_name(&self, i: usize) -> String {
+        match self {
+            ConstraintSpec::Fix { name, set, .. } | ConstraintSpec::PrescribedMotion { name, set, .. } => {
+                name.clone().unwrap_or_else(|| set.clone())
+            }
+            ConstraintSpec::Symmetry { name, set, .. } => {
+                name.clone().or_else(|| set.clone()).unwrap_or_else(|| format!("symmetry.{i}"))
+            }
+        }
+    }
 }
 
 /// A scalar function of time: `constant` (value), `step` (0 before t0, value after), `ramp`
@@ -619,6 +693,111 @@ pub struct StaticSpec {
     /// Smallest load increment the cut-back may reach.
     #[serde(default = "def_min_inc")]
     pub min_increment: f64,
+    /// `nonlinear` (large displacements, load stepping) or `linear` (one solve with the
+    /// tangent at the reference state, loads at full value).
+    #[serde(default)]
+    pub geometry: Geometry,
+    /// How the path is followed: `load` (the load factor stepped, as above) or `arc_length`.
+    #[serde(default)]
+    pub control: Control,
+    /// Settings of `control: arc_length` (and the increment control of `displacement`).
+    #[serde(default)]
+    pub arc_length: ArcLengthSpec,
+    /// The driven output of `control: displacement`.
+    #[serde(default)]
+    pub displacement: Option<DisplacementSpec>,
+}
+
+/// The path-following control of a nonlinear static analysis.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Control {
+    #[default]
+    Load,
+    ArcLength,
+    /// A free coordinate (an output's component) driven to a target; the load factor follows.
+    Displacement,
+}
+
+/// `control: displacement`: the output (a displacement of one node component, a free
+/// coordinate) is driven from 0 to `target` in `load_steps` increments (adapted and cut back
+/// as arc length's); the load factor is the unknown.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DisplacementSpec {
+    pub output: String,
+    /// The displacement to reach (m).
+    pub target: f64,
+}
+
+/// The arc-length constraint's form.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ArcConstraint {
+    /// |du|^2 = dl^2 (Crisfield's cylindrical arc length).
+    #[default]
+    Cylindrical,
+    /// |du|^2 + dlambda^2 |f|^2 = dl^2 (spherical).
+    Spherical,
+}
+
+/// Arc-length settings: the first increment is the load-factor increment 1/`load_steps` turned
+/// into an arc length; it adapts by sqrt(desired_iterations / iterations) within
+/// [`min_increment`, `max_ratio`] times the first, and is halved on failure.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ArcLengthSpec {
+    #[serde(default)]
+    pub constraint: ArcConstraint,
+    #[serde(default = "def_desired")]
+    pub desired_iterations: usize,
+    /// The largest arc length as a multiple of the first.
+    #[serde(default = "def_max_ratio")]
+    pub max_ratio: f64,
+    /// Stop after this many increments.
+    #[serde(default = "def_max_increments")]
+    pub max_increments: usize,
+    /// Stop once the load factor reaches this value (after passing any limit points).
+    #[serde(default = "one")]
+    pub max_load_factor: f64,
+    /// Stop once this output (by name) reaches `stop_value` in magnitude.
+    #[serde(default)]
+    pub stop_output: Option<String>,
+    #[serde(default)]
+    pub stop_value: Option<f64>,
+}
+
+impl Default for ArcLengthSpec {
+    fn default() -> Self {
+        ArcLengthSpec {
+            constraint: ArcConstraint::Cylindrical,
+            desired_iterations: def_desired(),
+            max_ratio: def_max_ratio(),
+            max_increments: def_max_increments(),
+            max_load_factor: 1.0,
+            stop_output: None,
+            stop_value: None,
+        }
+    }
+}
+
+fn def_desired() -> usize {
+    5
+}
+fn def_max_ratio() -> f64 {
+    10.0
+}
+fn def_max_increments() -> usize {
+    500
+}
+
+/// The kinematics of a static analysis.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Geometry {
+    #[default]
+    Nonlinear,
+    Linear,
 }
 
 fn def_load_steps() -> usize {

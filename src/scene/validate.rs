@@ -96,6 +96,11 @@ fn count(path: &str, n: usize, lo: usize, hi: usize) -> Result<(), SceneError> {
     }
 }
 
+/// A `dofs` list names each of `x, y, z, Dx, Dy, Dz` at most once.
+fn dofs_ok(path: &str, dofs: &Dofs) -> Result<(), SceneError> {
+    dofs.indices().map(|_| ()).map_err(|(k, msg)| SceneError::new(&format!("{path}.{k}"), msg))
+}
+
 fn nonzero_vec(path: &str, v: &[f64; 3]) -> Result<(), SceneError> {
     bounded(path, v)?;
     if v.iter().all(|x| *x == 0.0) {
@@ -316,6 +321,96 @@ impl Scene {
     }
 
     /// `s` names a node set of the scene.
+    /// Displacement control: a displacement output of a node component, a non-zero target.
+    fn displacement_ok(&self, s: &StaticSpec) -> Result<(), SceneError> {
+        let p = "analysis.static.displacement";
+        let Some(d) = &s.displacement else {
+            return Err(SceneError::new(p, "`control: displacement` needs `displacement: { output, target }`"));
+        };
+        match self.outputs.iter().find(|o| o.name == d.output) {
+            Some(o) if o.quantity == Quantity::Displacement => {}
+            Some(_) => {
+                return Err(SceneError::new(
+                    &format!("{p}.output"),
+                    format!("output '{}' is not a displacement", d.output),
+                ))
+            }
+            None => return Err(SceneError::new(&format!("{p}.output"), format!("no output is named '{}'", d.output))),
+        }
+        if !(d.target.is_finite() && d.target != 0.0) {
+            return Err(SceneError::new(
+                &format!("{p}.target"),
+                format!("value {} is not allowed: finite and non-zero", d.target),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Arc length: positive settings, a named stop output, no prescribed motion (the path's
+    /// parameter is the load factor), nonlinear geometry.
+    fn arc_length_ok(&self, s: &StaticSpec) -> Result<(), SceneError> {
+        let p = "analysis.static.arc_length";
+        if s.geometry == Geometry::Linear {
+            return Err(SceneError::new(
+                "analysis.static.control",
+                "arc length follows a nonlinear path: it needs `geometry: nonlinear`",
+            ));
+        }
+        count(&format!("{p}.desired_iterations"), s.arc_length.desired_iterations, 1, 1000)?;
+        count(&format!("{p}.max_increments"), s.arc_length.max_increments, 1, 1_000_000)?;
+        positive(&format!("{p}.max_ratio"), s.arc_length.max_ratio)?;
+        positive(&format!("{p}.max_load_factor"), s.arc_length.max_load_factor)?;
+        match (&s.arc_length.stop_output, s.arc_length.stop_value) {
+            (Some(name), Some(v)) => {
+                if !self.outputs.iter().any(|o| &o.name == name) {
+                    return Err(SceneError::new(&format!("{p}.stop_output"), format!("no output is named '{name}'")));
+                }
+                positive(&format!("{p}.stop_value"), v.abs())?;
+            }
+            (None, None) => {}
+            (Some(_), None) => {
+                return Err(SceneError::new(&format!("{p}.stop_value"), "`stop_output` needs a `stop_value`"))
+            }
+            (None, Some(_)) => {
+                return Err(SceneError::new(&format!("{p}.stop_output"), "`stop_value` needs a `stop_output`"))
+            }
+        }
+        // FMU inputs change loads between solves, which a re-solve follows by load stepping
+        let with_inputs = self.loads.iter().position(|l| match l {
+            LoadSpec::NodalForce { inputs, .. } | LoadSpec::NodalMoment { inputs, .. } => {
+                inputs.as_ref().is_some_and(|v| v.iter().any(Option::is_some))
+            }
+            _ => false,
+        });
+        if let Some(i) = with_inputs {
+            return Err(SceneError::new(
+                &format!("loads.{i}"),
+                "arc-length control does not take FMU inputs (a re-solve after an input change follows the \
+                 loads by load stepping): use `control: load`, or drop the load's `inputs`",
+            ));
+        }
+        match self.constraints.iter().position(|c| matches!(c, ConstraintSpec::PrescribedMotion { .. })) {
+            Some(i) => Err(SceneError::new(
+                &format!("constraints.{i}.prescribed_motion"),
+                "arc-length control scales the loads only: prescribed motions are not supported with it",
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// Linear statics solves with the tangent at the reference state: prescribed motions
+    /// (whose nonlinear motion would enter) are refused.
+    fn linear_constraints_ok(&self) -> Result<(), SceneError> {
+        match self.constraints.iter().position(|c| matches!(c, ConstraintSpec::PrescribedMotion { .. })) {
+            Some(i) => Err(SceneError::new(
+                &format!("constraints.{i}.prescribed_motion"),
+                "a linear static analysis (analysis.static.geometry = \"linear\") takes `fix` and \
+                 `symmetry` constraints only: use `fix` for a support that does not move",
+            )),
+            None => Ok(()),
+        }
+    }
+
     fn set_ok(&self, path: &str, s: &str) -> Result<(), SceneError> {
         if self.node_sets.contains_key(s) {
             Ok(())
@@ -334,14 +429,15 @@ impl Scene {
     fn validate_constraints(&self) -> Result<Vec<String>, SceneError> {
         let mut cnames: Vec<String> = Vec::new();
         for (i, c) in self.constraints.iter().enumerate() {
-            let name = match c {
-                ConstraintSpec::Fix { name, set, .. } => {
+            match c {
+                ConstraintSpec::Fix { set, dofs, .. } => {
                     self.set_ok(&format!("constraints.{i}.fix.set"), set)?;
-                    name.clone().unwrap_or_else(|| set.clone())
+                    dofs_ok(&format!("constraints.{i}.fix.dofs"), dofs)?;
                 }
-                ConstraintSpec::PrescribedMotion { name, set, center, translation, rotation_axis, angle, .. } => {
+                ConstraintSpec::PrescribedMotion { set, dofs, center, translation, rotation_axis, angle, .. } => {
                     let p = format!("constraints.{i}.prescribed_motion");
                     self.set_ok(&format!("{p}.set"), set)?;
+                    dofs_ok(&format!("{p}.dofs"), dofs)?;
                     if let Some(c) = center {
                         bounded(&format!("{p}.center"), c)?;
                     }
@@ -354,9 +450,20 @@ impl Scene {
                     if let Some(a) = angle {
                         check_profile(&format!("{p}.angle"), a)?;
                     }
-                    name.clone().unwrap_or_else(|| set.clone())
                 }
-            };
+                ConstraintSpec::Symmetry { set, point, normal, tolerance, .. } => {
+                    let p = format!("constraints.{i}.symmetry");
+                    if let Some(set) = set {
+                        self.set_ok(&format!("{p}.set"), set)?;
+                    }
+                    bounded(&format!("{p}.point"), point)?;
+                    nonzero_vec(&format!("{p}.normal"), normal)?;
+                    if let Some(t) = tolerance {
+                        positive(&format!("{p}.tolerance"), *t)?;
+                    }
+                }
+            }
+            let name = c.display_name(i);
             if cnames.contains(&name) {
                 return Err(SceneError::new(
                     &format!("constraints.{i}"),
@@ -528,7 +635,18 @@ impl Scene {
                 positive("analysis.dynamic.integrator.min_step", it.min_step)?;
                 count("analysis.dynamic.integrator.max_iterations", it.max_iterations, 1, 1000)?;
             }
-            AnalysisSpec::Static(s) => static_spec("analysis.static", s)?,
+            AnalysisSpec::Static(s) => {
+                static_spec("analysis.static", s)?;
+                if s.geometry == Geometry::Linear {
+                    self.linear_constraints_ok()?;
+                }
+                if s.control != Control::Load {
+                    self.arc_length_ok(s)?;
+                }
+                if s.control == Control::Displacement {
+                    self.displacement_ok(s)?;
+                }
+            }
             AnalysisSpec::Modal(m) => {
                 count("analysis.modal.modes", m.modes, 1, 1000)?;
                 if let Some(f) = m.shift {
