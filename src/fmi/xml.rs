@@ -110,13 +110,23 @@ fn attrs<'a>(pairs: &[(&'a str, &str)]) -> Vec<(&'a str, String)> {
     pairs.iter().map(|&(k, v)| (k, v.to_string())).collect()
 }
 
-/// Writes the model description.
+/// The parts in which the model descriptions of FMI 2.0 and FMI 3.0 differ.
 #[cfg(feature = "internals")]
-pub fn model_description(scene: &Scene, table: &Table, guid: &str) -> String {
+struct Dialect {
+    co_simulation: fn(&mut Xml, &Scene),
+    variables: fn(&mut Xml, &Table),
+    structure: fn(&mut Xml, &Table),
+}
+
+/// Writes a model description: the root with `root` attributes, then the dialect's
+/// `<CoSimulation>`, the units, log categories and default experiment both share, and the
+/// dialect's variables and `<ModelStructure>`.
+#[cfg(feature = "internals")]
+fn document(scene: &Scene, table: &Table, root: &[(&str, String)], d: Dialect) -> String {
     let mut x = Writer::new_with_indent(Vec::new(), b' ', 2);
     emit(&mut x, Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)));
-    open(&mut x, "fmiModelDescription", &root_attributes(scene, guid));
-    co_simulation(&mut x, scene);
+    open(&mut x, "fmiModelDescription", root);
+    (d.co_simulation)(&mut x, scene);
     unit_definitions(&mut x, table);
     log_categories(&mut x);
     empty(
@@ -125,16 +135,29 @@ pub fn model_description(scene: &Scene, table: &Table, guid: &str) -> String {
         &[("startTime", "0.0".into()), ("stopTime", dbl(table.stop_time)), ("stepSize", dbl(table.step_size))],
     );
     open(&mut x, "ModelVariables", &[]);
-    for (i, v) in table.vars.iter().enumerate() {
-        emit(&mut x, Event::Comment(BytesText::new(&format!(" index {} ", i + 1))));
-        scalar_variable(&mut x, v);
-    }
+    (d.variables)(&mut x, table);
     close(&mut x, "ModelVariables");
-    model_structure(&mut x, table);
+    (d.structure)(&mut x, table);
     close(&mut x, "fmiModelDescription");
     let mut text = String::from_utf8(x.into_inner()).expect("the writer was given UTF-8 only");
     text.push('\n');
     text
+}
+
+/// Writes the model description.
+#[cfg(feature = "internals")]
+pub fn model_description(scene: &Scene, table: &Table, guid: &str) -> String {
+    let d = Dialect { co_simulation, variables: scalar_variables, structure: model_structure };
+    document(scene, table, &root_attributes(scene, guid), d)
+}
+
+/// `<ScalarVariable>`s with their index as a comment.
+#[cfg(feature = "internals")]
+fn scalar_variables(x: &mut Xml, table: &Table) {
+    for (i, v) in table.vars.iter().enumerate() {
+        emit(x, Event::Comment(BytesText::new(&format!(" index {} ", i + 1))));
+        scalar_variable(x, v);
+    }
 }
 
 /// The attributes of `<fmiModelDescription>`.
@@ -261,8 +284,6 @@ fn type_element(x: &mut Xml, v: &Variable) {
 /// `<ModelStructure>` by value reference.
 #[cfg(feature = "internals")]
 pub fn model_description3(scene: &Scene, table: &Table, token: &str) -> String {
-    let mut x = Writer::new_with_indent(Vec::new(), b' ', 2);
-    emit(&mut x, Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)));
     let mut root = root_attributes(scene, token);
     root.retain(|(k, _)| *k != "numberOfEventIndicators");
     for (k, v) in root.iter_mut() {
@@ -272,25 +293,12 @@ pub fn model_description3(scene: &Scene, table: &Table, token: &str) -> String {
             _ => {}
         }
     }
-    open(&mut x, "fmiModelDescription", &root);
-    co_simulation3(&mut x, scene);
-    unit_definitions(&mut x, table);
-    log_categories(&mut x);
-    empty(
-        &mut x,
-        "DefaultExperiment",
-        &[("startTime", "0.0".into()), ("stopTime", dbl(table.stop_time)), ("stepSize", dbl(table.step_size))],
-    );
-    open(&mut x, "ModelVariables", &[]);
-    for v in &table.vars {
-        variable3(&mut x, v);
-    }
-    close(&mut x, "ModelVariables");
-    model_structure3(&mut x, table);
-    close(&mut x, "fmiModelDescription");
-    let mut text = String::from_utf8(x.into_inner()).expect("the writer was given UTF-8 only");
-    text.push('\n');
-    text
+    let d = Dialect {
+        co_simulation: co_simulation3,
+        variables: |x, t| t.vars.iter().for_each(|v| variable3(x, v)),
+        structure: model_structure3,
+    };
+    document(scene, table, &root, d)
 }
 
 /// `<CoSimulation .../>` of FMI 3.0: no Event Mode, no intermediate update, no early return.

@@ -35,7 +35,9 @@ def test_header_is_current(tmp_path):
     assert out.read_text() == HEADER.read_text(), "include/ancf_shell.h is stale: regenerate it with cbindgen"
 
 
-def test_header_agrees_with_official_fmi2_headers(tmp_path):
+def abi_check(tmp_path, check):
+    """c_tests/`check` compiled against the standard's headers, with the generated typedef check
+    when cbindgen is there."""
     args = [cc(), "-std=c11", "-Wall", "-Werror", f"-I{FMI_HEADERS}", f"-I{ROOT / 'include'}", "-fsyntax-only"]
     cb = shutil.which("cbindgen")
     if cb:
@@ -43,7 +45,11 @@ def test_header_agrees_with_official_fmi2_headers(tmp_path):
         subprocess.run([cb, "--config", str(ROOT / "c_tests" / "cbindgen-types.toml"), "--crate", "ancf-shell",
                         "--output", str(types)], cwd=ROOT, check=True, capture_output=True)
         args.append(f'-DTYPES_CHECK="{types}"')
-    r = subprocess.run(args + [str(ROOT / "c_tests" / "abi_check.c")], capture_output=True, text=True)
+    return subprocess.run(args + [str(ROOT / "c_tests" / check)], capture_output=True, text=True)
+
+
+def test_header_agrees_with_official_fmi2_headers(tmp_path):
+    r = abi_check(tmp_path, "abi_check.c")
     assert r.returncode == 0, r.stderr
     # and a wrong prototype is caught
     r = abi_check_with(tmp_path, HEADER, "size_t nvr,", "int nvr,")
@@ -52,14 +58,7 @@ def test_header_agrees_with_official_fmi2_headers(tmp_path):
 
 def test_header_agrees_with_official_fmi3_headers(tmp_path):
     """The same for FMI 3.0 (c_tests/abi_check3.c against fmi3Functions.h)."""
-    args = [cc(), "-std=c11", "-Wall", "-Werror", f"-I{FMI_HEADERS}", f"-I{ROOT / 'include'}", "-fsyntax-only"]
-    cb = shutil.which("cbindgen")
-    if cb:
-        types = tmp_path / "types_check.h"
-        subprocess.run([cb, "--config", str(ROOT / "c_tests" / "cbindgen-types.toml"), "--crate", "ancf-shell",
-                        "--output", str(types)], cwd=ROOT, check=True, capture_output=True)
-        args.append(f'-DTYPES_CHECK="{types}"')
-    r = subprocess.run(args + [str(ROOT / "c_tests" / "abi_check3.c")], capture_output=True, text=True)
+    r = abi_check(tmp_path, "abi_check3.c")
     assert r.returncode == 0, r.stderr
     # a wrong prototype and a wrong type are caught
     r = abi_check_with(tmp_path, HEADER, "fmi3Float64 communicationStepSize,", "float communicationStepSize,",

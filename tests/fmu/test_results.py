@@ -141,19 +141,25 @@ def test_modal_mode_shapes(tmp_path):
     assert np.argmax(np.abs(shape[:, 2])) in np.where(x == 1.0)[0]
 
 
+def package(scene, tmp_path, name):
+    """The FMU of `scene` (a dict), written as tmp_path/name.fmu."""
+    import os
+    src = tmp_path / f"{name}.json"
+    src.write_text(json.dumps(scene))
+    fmu = tmp_path / f"{name}.fmu"
+    args = [str(cli_path()), "package", str(src), "--out", str(fmu)]
+    if os.environ.get("ANCF_SHELL_LIB"):
+        args += ["--lib", os.environ["ANCF_SHELL_LIB"]]
+    subprocess.run(args, check=True, capture_output=True)
+    return fmu
+
+
 def test_fmu_writes_the_scenes_results(tmp_path):
     """An FMU built from a scene with a results block writes the collection relative to the
     master's working directory while fmpy steps it."""
     import os
     from fmpy import simulate_fmu
-    scene = iso_plate({"directory": "fmu_results", "every": 5}, t_end=0.05)
-    src = tmp_path / "iso_results.json"
-    src.write_text(json.dumps(scene))
-    fmu = tmp_path / "iso_results.fmu"
-    args = [str(cli_path()), "package", str(src), "--out", str(fmu)]
-    if os.environ.get("ANCF_SHELL_LIB"):
-        args += ["--lib", os.environ["ANCF_SHELL_LIB"]]
-    subprocess.run(args, check=True, capture_output=True)
+    fmu = package(iso_plate({"directory": "fmu_results", "every": 5}, t_end=0.05), tmp_path, "iso_results")
     work = tmp_path / "master"
     work.mkdir()
     cwd = os.getcwd()
@@ -175,14 +181,7 @@ def test_fmu_step_goes_on_when_results_cannot_be_written(tmp_path):
     from fmpy import simulate_fmu
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
-    scene = iso_plate({"directory": str(blocker / "sub")}, t_end=0.01)
-    src = tmp_path / "iso_results.json"
-    src.write_text(json.dumps(scene))
-    fmu = tmp_path / "iso_bad.fmu"
-    args = [str(cli_path()), "package", str(src), "--out", str(fmu)]
-    if os.environ.get("ANCF_SHELL_LIB"):
-        args += ["--lib", os.environ["ANCF_SHELL_LIB"]]
-    subprocess.run(args, check=True, capture_output=True)
+    fmu = package(iso_plate({"directory": str(blocker / "sub")}, t_end=0.01), tmp_path, "iso_bad")
     messages = []
     res = simulate_fmu(str(fmu), stop_time=0.01, output_interval=0.001,
                        logger=lambda *a: messages.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
@@ -197,13 +196,7 @@ def test_quasi_static_fmu_writes_each_equilibrium(tmp_path):
     from conftest import Slave
     scene = json.loads((ROOT / "tests" / "fmu" / "scenes" / "static_tip_input.json").read_text())
     scene["results"] = {"directory": "qs_results"}
-    src = tmp_path / "static_results.json"
-    src.write_text(json.dumps(scene))
-    fmu = tmp_path / "static_results.fmu"
-    args = [str(cli_path()), "package", str(src), "--out", str(fmu)]
-    if os.environ.get("ANCF_SHELL_LIB"):
-        args += ["--lib", os.environ["ANCF_SHELL_LIB"]]
-    subprocess.run(args, check=True, capture_output=True)
+    fmu = package(scene, tmp_path, "static_results")
     work = tmp_path / "master"
     work.mkdir()
     cwd = os.getcwd()
