@@ -235,3 +235,60 @@ fn displacement_control_follows_the_roof_through_its_limit_point() {
     // between the arc-length run's wider points
     assert!((end / aend - 1.0).abs() < 5e-3, "{end} {aend}");
 }
+
+/// Displacement control of a support: the roof's centre held by a roller (`fix` of z) that
+/// moves by 30 carries, at every deflection, the load that displacement control of the free
+/// centre finds for it, through the limit point and the minimum.
+#[test]
+fn a_driven_support_carries_the_load_of_displacement_control() {
+    let free = [
+        "analysis.static.control=displacement",
+        r#"analysis.static.displacement={"output": "centre.w", "target": 30.0}"#,
+        "analysis.static.load_steps=60",
+        "analysis.static.arc_length.max_ratio=1",
+    ];
+    let (rows, _) = path("snapping_roof.json", &free);
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("fmu/scenes/snapping_roof.json")).unwrap()).unwrap();
+    v["loads"] = serde_json::json!([]);
+    let roller = serde_json::json!({"fix": {"name": "indenter", "set": "centre", "dofs": ["z"]}});
+    v["constraints"].as_array_mut().unwrap().push(roller);
+    let reaction = serde_json::json!(
+        {"name": "indenter.fz", "quantity": "reaction_force", "constraint": "indenter", "component": "z"});
+    v["outputs"].as_array_mut().unwrap().push(reaction);
+    v["analysis"]["static"]["control"] = "displacement".into();
+    v["analysis"]["static"]["displacement"] = serde_json::json!({"output": "centre.w", "target": 30.0});
+    v["analysis"]["static"]["load_steps"] = 60.into();
+    let mut sim = Simulation::new(&ancf_shell::Scene::from_value(v).unwrap()).unwrap();
+    let mut driven = Vec::new();
+    sim.solve_static(|s, st| driven.push((st.load_factor, s.output(0), s.output(2)))).unwrap_or_else(|e| panic!("{e}"));
+    eprintln!(
+        "driven support: {} increments, {} Newton iterations, {} cut-backs",
+        sim.stats.steps, sim.stats.newton_iterations, sim.stats.cutbacks
+    );
+    let &(frac, w_end, _) = driven.last().unwrap();
+    assert!(frac == 1.0 && (w_end - 30.0).abs() < 1e-12, "the support reaches its target: {frac} {w_end}");
+    let mut worst: f64 = 0.0;
+    let mut compared = 0;
+    for &(lambda, w) in &rows {
+        let Some(&(_, _, r)) = driven.iter().find(|d| (d.1 - w).abs() < 1e-9) else { continue };
+        // the roller's reaction (the force it exerts on the roof) is the load 750 lambda of
+        // the free centre (N)
+        worst = worst.max((r - 750.0 * lambda).abs() / 750.0);
+        compared += 1;
+    }
+    eprintln!("compared {compared} deflections: largest |R - P| / 750 = {worst:.2e}");
+    assert!(compared >= 50, "{compared} common deflections");
+    // the load factor passes its limit point (0.73 at a deflection of about 10)
+    let peak = driven.iter().map(|d| d.2 / 750.0).fold(f64::MIN, f64::max);
+    assert!(peak > 0.5, "the limit point is passed: {peak}");
+    assert!(worst < 1e-6, "{worst:e}");
+    // a coordinate held by a symmetry plane is not a support that moves
+    let sets = [
+        "analysis.static.control=displacement",
+        r#"analysis.static.displacement={"output": "centre.w", "target": 1.0}"#,
+        "outputs.0.component=x",
+    ];
+    let err = Simulation::new(&scene("snapping_roof.json", &sets)).err().expect("refused").to_string();
+    assert!(err.contains("analysis.static.displacement.output") && err.contains("symmetry plane 'crown'"), "{err}");
+}

@@ -151,7 +151,7 @@ impl Model {
             node_sets.insert(name.clone(), resolve_set(&mesh, node_ids.as_ref(), name, spec)?);
         }
         let mut inputs = InputTable::of_scene(scene)?;
-        let map = build_dof_map(scene, &mesh, &node_sets, &mut inputs)?;
+        let mut map = build_dof_map(scene, &mesh, &node_sets, &mut inputs)?;
         let loads = build_loads(scene, &mesh, &node_sets, &mut inputs)?;
         let mut point_mass = try_vec(mesh.num_nodes(), 0.0, "point masses")?;
         for m in &scene.point_masses {
@@ -170,8 +170,17 @@ impl Model {
                 }
             }
             if let (Some(a), Some(d)) = (&mut st.arc_length, &spec.displacement) {
-                if let Some(driven) = &mut a.driven {
-                    driven.0 = driven_coordinate(&outputs, &map.dofs, &d.output)?;
+                match driven_coordinate(&outputs, &map.dofs, &d.output)? {
+                    Driven::Free(i) => {
+                        if let Some(driven) = &mut a.driven {
+                            driven.0 = i;
+                        }
+                    }
+                    Driven::Support(g) => {
+                        // the support moves by load stepping: its motion is the load path
+                        move_support(&mut map, g, d.target)?;
+                        st.arc_length = None;
+                    }
                 }
             }
         }
@@ -215,22 +224,66 @@ impl Model {
     }
 }
 
-/// The reduced index of the coordinate a displacement output measures (validation has checked
-/// that it names a displacement); it must be free.
-fn driven_coordinate(outputs: &[Output], dofs: &[Dof], name: &str) -> Result<usize, SceneError> {
+/// The coordinate that displacement control drives.
+enum Driven {
+    /// A free coordinate (its reduced index): the load factor is the unknown.
+    Free(usize),
+    /// A coordinate held by a `fix` (its global index): that support moves.
+    Support(usize),
+}
+
+/// What the displacement output `name` measures (validation has checked that it names a
+/// displacement): a free coordinate or one held by a `fix`.
+fn driven_coordinate(outputs: &[Output], dofs: &[Dof], name: &str) -> Result<Driven, SceneError> {
     let o = outputs.iter().find(|o| o.name == name).ok_or_else(|| {
         SceneError::new("analysis.static.displacement.output", format!("no output is named '{name}'"))
     })?;
-    match dofs[6 * o.target + o.component] {
-        Dof::Free(i) => Ok(i),
+    let g = 6 * o.target + o.component;
+    match dofs[g] {
+        Dof::Free(i) => Ok(Driven::Free(i)),
+        Dof::Fixed => Ok(Driven::Support(g)),
         _ => Err(SceneError::new(
             "analysis.static.displacement.output",
             format!(
-                "output '{name}' measures a coordinate held by a constraint: displacement control drives a free \
-                 coordinate (move a support by prescribed_motion under load control)"
+                "output '{name}' measures a coordinate moved by a prescribed motion or tied by an oblique \
+                 symmetry plane: displacement control drives a free coordinate or moves a `fix` support"
             ),
         )),
     }
+}
+
+/// Turns the `fix` that holds global coordinate `g` into a motion: every node of its set moves
+/// by `target` (m) along `g`'s axis, its other coordinates stay held, and the load path (load
+/// factor 0 to 1) carries the support from its reference place to the target.
+fn move_support(map: &mut DofMap, g: usize, target: f64) -> Result<(), SceneError> {
+    let path = "analysis.static.displacement.output";
+    let k = map.constraints.iter().position(|c| c.dofs.contains(&g)).ok_or_else(|| {
+        SceneError::new(path, format!("node {} coordinate {} is held by no constraint", g / 6, g % 6))
+    })?;
+    let c = &mut map.constraints[k];
+    if c.normal.is_some() {
+        return Err(SceneError::new(
+            path,
+            format!(
+                "the output's coordinate is held by the symmetry plane '{}': displacement control moves a \
+                 `fix` support, not a symmetry plane",
+                c.name
+            ),
+        ));
+    }
+    let mut translation = [Profile::ZERO, Profile::ZERO, Profile::ZERO];
+    translation[g % 6] = Profile::Constant(target);
+    c.motion = Some(Motion {
+        translation,
+        axis: [0.0, 0.0, 1.0],
+        angle: Profile::ZERO,
+        translation_inputs: [None; 3],
+        angle_input: None,
+    });
+    for &h in &c.dofs {
+        map.dofs[h] = Dof::Prescribed(k);
+    }
+    Ok(())
 }
 
 /// Oblique symmetry planes (linked coordinates) are solved by the static analyses only.
