@@ -6,8 +6,8 @@ from fmpy import simulate_fmu
 
 from conftest import cli_run
 
-SCENES = ["pinched_cylinder", "twisted_beam", "snapping_roof", "snapping_roof_thin", "snapping_roof_laminate",
-          "pullout_cylinder"]
+SCENES = ["pinched_cylinder", "twisted_beam", "raasch_hook", "snapping_roof", "snapping_roof_thin",
+          "snapping_roof_laminate", "pullout_cylinder"]
 
 
 @pytest.mark.parametrize("name", SCENES)
