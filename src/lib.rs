@@ -38,6 +38,7 @@ mod assembly;
 pub mod element;
 #[cfg(not(feature = "internals"))]
 mod element;
+mod gmres;
 #[cfg(feature = "internals")]
 #[doc(hidden)]
 pub mod linsolve;
@@ -101,6 +102,7 @@ pub mod run;
 pub mod scene;
 mod simulation;
 
+pub use linsolve::LinearStats;
 pub use memory::{AllocError, Estimate, Limit, LimitSource, MemoryError};
 pub use model::ModelError;
 pub use run::{run, RunResult};

@@ -1,7 +1,11 @@
 //! Direct solver on faer: the symbolic factorization is computed once per sparsity pattern,
 //! the numeric factorization per matrix update into reused buffers. Symmetric matrices use
-//! Cholesky (LLT); unsymmetric matrices, or symmetric ones that turn out indefinite, use LU with
-//! partial pivoting.
+//! Cholesky (LLT); symmetric ones that turn out indefinite use LU with partial pivoting.
+//! Unsymmetric matrices (damping, follower loads) are solved by GMRES preconditioned by the
+//! Cholesky factorization of their symmetric part ([`Unsymmetric::Krylov`], the default: faer's
+//! sparse LU bounds its fill by that of `A^T A` and costs about ten times the Cholesky
+//! factorization on a shell's pattern), or by LU ([`Unsymmetric::Lu`]); GMRES falls back to LU
+//! when the symmetric part is indefinite or it does not converge.
 //!
 //! Sparse Cholesky is supernodal: on the 6x6 node blocks of a shell's pattern it is 1.7-5x faster
 //! than the simplicial variant that faer's flop heuristic picks for these matrices
@@ -18,6 +22,7 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
+use crate::gmres::{GmresWork, Operator};
 use crate::memory::{bytes_text, try_copy, try_vec, AllocError, FactorSizes, LU_PER_CHOLESKY};
 
 /// A failed factorization or solve.
@@ -71,6 +76,99 @@ enum Factored {
     Lu,
     DenseLlt,
     DenseLu,
+    /// The Cholesky factor of the symmetric part, for GMRES on the kept unsymmetric matrix.
+    Krylov,
+}
+
+/// How unsymmetric matrices are solved (sparse methods; dense systems always use LU).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Unsymmetric {
+    /// GMRES preconditioned by the Cholesky factorization of the symmetric part, to a relative
+    /// residual of [`KRYLOV_TOLERANCE`]; LU when the symmetric part is indefinite or GMRES
+    /// does not converge within [`KRYLOV_MAX_ITERATIONS`] (then the next 1, 2, 4, ... up to
+    /// [`KRYLOV_MAX_SKIP`] matrices go to LU directly while GMRES keeps failing).
+    #[default]
+    Krylov,
+    /// Sparse LU with partial pivoting (COLAMD ordering).
+    Lu,
+}
+
+/// GMRES stops at `|b - A x| <= KRYLOV_TOLERANCE |b|`: the accuracy of a direct solve.
+pub const KRYLOV_TOLERANCE: f64 = 1e-12;
+/// GMRES gives up (and LU takes over) after this many products with the matrix.
+pub const KRYLOV_MAX_ITERATIONS: usize = 60;
+/// GMRES restarts after this many iterations.
+pub const KRYLOV_RESTART: usize = 20;
+/// After repeated GMRES failures, at most this many matrices in a row go to LU directly.
+pub const KRYLOV_MAX_SKIP: usize = 64;
+
+/// The kept unsymmetric matrix and the GMRES workspace.
+struct Krylov {
+    /// The matrix's values and, for the preconditioner, its symmetric part.
+    a_vals: Vec<f64>,
+    sym_vals: Vec<f64>,
+    /// Position of entry (j, i) for entry (i, j) of the (structurally symmetric) pattern.
+    transpose: Vec<usize>,
+    /// The right-hand side of the solve in progress.
+    b: Vec<f64>,
+    work: GmresWork,
+}
+
+impl Krylov {
+    fn new(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result<Krylov, LinearError> {
+        let nnz = row_idx.len();
+        let mut transpose = try_vec(nnz, usize::MAX, "Krylov solver's transpose map")?;
+        for j in 0..n {
+            for k in col_ptr[j]..col_ptr[j + 1] {
+                let i = row_idx[k];
+                let col = &row_idx[col_ptr[i]..col_ptr[i + 1]];
+                transpose[k] = match col.binary_search(&j) {
+                    Ok(p) => col_ptr[i] + p,
+                    // not structurally symmetric: GMRES is not used (LU instead)
+                    Err(_) => return Err(LinearError::Symbolic("the pattern is not structurally symmetric".into())),
+                };
+            }
+        }
+        Ok(Krylov {
+            a_vals: try_vec(nnz, 0.0, "Krylov solver's matrix")?,
+            sym_vals: try_vec(nnz, 0.0, "Krylov solver's matrix")?,
+            transpose,
+            b: try_vec(n, 0.0, "Krylov solver's vectors")?,
+            work: GmresWork::new(n, KRYLOV_RESTART)?,
+        })
+    }
+}
+
+/// Bytes of the Krylov solver for `n` unknowns and `nnz` stored entries: two copies of the
+/// matrix values, the transpose map, and the GMRES basis.
+pub fn krylov_bytes(n: u64, nnz: u64) -> u64 {
+    8 * (3 * nnz + n) + GmresWork::bytes(n as usize, KRYLOV_RESTART)
+}
+
+/// The operator GMRES iterates: the kept matrix and the Cholesky factor of its symmetric part.
+struct KrylovOp<'a> {
+    col_ptr: &'a [usize],
+    row_idx: &'a [usize],
+    vals: &'a [f64],
+    llt: LltRef<'a, usize, f64>,
+    mem: &'a mut MemBuffer,
+}
+
+impl Operator for KrylovOp<'_> {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        for (j, &xj) in x.iter().enumerate() {
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                y[self.row_idx[k]] += self.vals[k] * xj;
+            }
+        }
+    }
+
+    fn precondition(&mut self, v: &mut [f64]) {
+        let n = v.len();
+        let mat = MatMut::from_column_major_slice_mut(v, n, 1);
+        self.llt.solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(self.mem));
+    }
 }
 
 /// Up to this many unknowns the system is factorized as a dense matrix (measured crossover on
@@ -120,12 +218,18 @@ struct Dense {
     perm_inv: Vec<usize>,
 }
 
-/// Which factorization the last `factorize` call used.
+/// Counts of the linear solver's work: Cholesky factorizations (of symmetric matrices and of
+/// the symmetric parts GMRES is preconditioned with), LU factorizations, failed Cholesky
+/// attempts (indefinite matrices), GMRES solves.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LinearStats {
     pub llt: usize,
     pub lu: usize,
     pub llt_failures: usize,
+    /// GMRES solves, their products with the matrix, and the solves that fell back to LU.
+    pub krylov_solves: usize,
+    pub krylov_iterations: usize,
+    pub krylov_fallbacks: usize,
 }
 
 pub struct LinearSolver {
@@ -143,6 +247,15 @@ pub struct LinearSolver {
     pub stats: LinearStats,
     /// The bytes an LU factorization may take (what the memory limit leaves); None: no check.
     pub lu_allowance: Option<u64>,
+    /// How unsymmetric matrices are solved.
+    pub unsymmetric: Unsymmetric,
+    krylov: Option<Box<Krylov>>,
+    /// GMRES backs off after failures: the matrices left to send to LU directly, and how many
+    /// the next failure skips.
+    krylov_skip: usize,
+    krylov_backoff: usize,
+    /// The pattern is not structurally symmetric: GMRES is not used.
+    krylov_unusable: bool,
 }
 
 impl LinearSolver {
@@ -164,7 +277,18 @@ impl LinearSolver {
             dense: None,
             stats: LinearStats::default(),
             lu_allowance: None,
+            unsymmetric: Unsymmetric::default(),
+            krylov: None,
+            krylov_skip: 0,
+            krylov_backoff: 1,
+            krylov_unusable: false,
         })
+    }
+
+    /// Whether unsymmetric matrices will be solved by GMRES (a sparse method and
+    /// [`Unsymmetric::Krylov`]).
+    pub fn uses_krylov(&self) -> bool {
+        self.unsymmetric == Unsymmetric::Krylov && self.method != Method::Dense && self.n > 0
     }
 
     /// Computes the symbolic Cholesky factorization (sparse methods; once) and returns the
@@ -371,7 +495,59 @@ impl LinearSolver {
             if self.record_llt(ok, Factored::Llt) {
                 return Ok(());
             }
+        } else if self.unsymmetric == Unsymmetric::Krylov && !self.krylov_unusable {
+            if self.krylov_skip > 0 {
+                self.krylov_skip -= 1;
+            } else if self.factorize_krylov(vals)? {
+                return Ok(());
+            }
         }
+        self.factorize_lu(vals)
+    }
+
+    /// Keeps `vals` and factorizes its symmetric part for GMRES; false when that part is
+    /// indefinite or the pattern is not structurally symmetric (LU then).
+    fn factorize_krylov(&mut self, vals: &[f64]) -> Result<bool, LinearError> {
+        if self.krylov.is_none() {
+            match Krylov::new(self.n, &self.col_ptr, &self.row_idx) {
+                Ok(k) => self.krylov = Some(Box::new(k)),
+                Err(LinearError::Symbolic(_)) => {
+                    self.krylov_unusable = true;
+                    return Ok(false);
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        self.cholesky_buffers()?;
+        let k = self.krylov.as_mut().expect("created above");
+        k.a_vals.copy_from_slice(vals);
+        for (i, s) in k.sym_vals.iter_mut().enumerate() {
+            *s = 0.5 * (vals[i] + vals[k.transpose[i]]);
+        }
+        let a = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
+            &k.sym_vals[..],
+        );
+        let ok = self
+            .chol
+            .as_ref()
+            .expect("analysed by cholesky_buffers")
+            .factorize_numeric_llt::<f64>(
+                &mut self.l_vals,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut self.mem),
+                Default::default(),
+            )
+            .is_ok();
+        Ok(self.record_llt(ok, Factored::Krylov))
+    }
+
+    /// The sparse LU factorization of `vals`.
+    fn factorize_lu(&mut self, vals: &[f64]) -> Result<(), LinearError> {
+        let par = Par::Seq;
         self.lu_buffers()?;
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
@@ -440,6 +616,7 @@ impl LinearSolver {
                 let lu = LuRef::new_unchecked(self.lu.as_ref().unwrap(), &self.lu_num);
                 lu.solve_in_place_with_conj(Conj::No, mat, par, MemStack::new(&mut self.mem));
             }
+            Factored::Krylov => return self.solve_krylov(rhs),
             Factored::DenseLlt => {
                 let d = self.dense.as_ref().unwrap();
                 faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(
@@ -469,6 +646,40 @@ impl LinearSolver {
         } else {
             Err(LinearError::NonFiniteSolution)
         }
+    }
+}
+
+impl LinearSolver {
+    /// GMRES on the kept matrix from a zero initial guess; on failure the matrix is
+    /// factorized by LU and solved directly, and the next matrices go to LU (backing off).
+    fn solve_krylov(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
+        let k = self.krylov.as_mut().expect("kept by factorize_krylov");
+        k.b.copy_from_slice(rhs);
+        let mut op = KrylovOp {
+            col_ptr: &self.col_ptr,
+            row_idx: &self.row_idx,
+            vals: &k.a_vals,
+            llt: LltRef::new(self.chol.as_ref().expect("analysed"), &self.l_vals),
+            mem: &mut self.mem,
+        };
+        rhs.fill(0.0);
+        let tol = KRYLOV_TOLERANCE * k.b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let out = k.work.solve(&mut op, &k.b, rhs, (tol, KRYLOV_MAX_ITERATIONS));
+        self.stats.krylov_solves += 1;
+        self.stats.krylov_iterations += out.iterations;
+        if out.converged && rhs.iter().all(|v| v.is_finite()) {
+            self.krylov_backoff = 1;
+            return Ok(());
+        }
+        self.stats.krylov_fallbacks += 1;
+        self.krylov_skip = self.krylov_backoff;
+        self.krylov_backoff = (2 * self.krylov_backoff).min(KRYLOV_MAX_SKIP);
+        let k = self.krylov.take().expect("kept");
+        rhs.copy_from_slice(&k.b);
+        let lu = self.factorize_lu(&k.a_vals);
+        self.krylov = Some(k);
+        lu?;
+        self.solve(rhs)
     }
 }
 
@@ -520,14 +731,20 @@ mod tests {
             {
                 let (cp, ri, v) = matrix(n, shift, skew);
                 let b: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();
-                for m in [Method::Auto, Method::Dense, Method::Supernodal, Method::Simplicial] {
+                let methods = [Method::Auto, Method::Dense, Method::Supernodal, Method::Simplicial];
+                for (m, unsym) in methods.into_iter().flat_map(|m| [(m, Unsymmetric::Krylov), (m, Unsymmetric::Lu)]) {
                     let mut s = LinearSolver::with_method(n, &cp, &ri, m).unwrap();
+                    s.unsymmetric = unsym;
                     s.factorize(&v, symmetric).unwrap_or_else(|e| panic!("{m:?} n {n} shift {shift} skew {skew}: {e}"));
                     let mut x = b.clone();
                     s.solve(&mut x).unwrap();
                     let res = residual(n, &cp, &ri, &v, &x, &b);
                     assert!(res < 1e-10, "{m:?} n {n} shift {shift} skew {skew}: residual {res:e}");
-                    assert_eq!(s.stats.lu > 0, want_lu, "{m:?} n {n}: {:?}", s.stats);
+                    // unsymmetric sparse systems go to GMRES unless LU is asked for
+                    let krylov = !symmetric && s.uses_krylov();
+                    assert_eq!(s.stats.lu > 0, want_lu && !krylov, "{m:?} {unsym:?} n {n}: {:?}", s.stats);
+                    assert_eq!(s.stats.krylov_solves > 0, krylov && unsym == Unsymmetric::Krylov, "{:?}", s.stats);
+                    assert_eq!(s.stats.krylov_fallbacks, 0);
                 }
             }
         }
@@ -541,12 +758,55 @@ mod tests {
         }
     }
 
+    /// GMRES on the symmetric part's Cholesky factor solves a mildly unsymmetric system to
+    /// its relative tolerance in a few iterations; a strongly unsymmetric one whose symmetric
+    /// part is indefinite goes to LU at the factorization, and one where GMRES runs out of
+    /// iterations falls back to LU for the solve, and the next matrix goes to LU directly.
+    #[test]
+    fn krylov_solves_and_falls_back_to_lu() {
+        let n = 150;
+        let b: Vec<f64> = (0..n).map(|i| (i as f64).cos() + 0.5).collect();
+        let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let (cp, ri, v) = matrix(n, 0.0, 0.05);
+        let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
+        s.factorize(&v, false).unwrap();
+        let mut x = b.clone();
+        s.solve(&mut x).unwrap();
+        let res = residual(n, &cp, &ri, &v, &x, &b);
+        assert!(res <= 2.0 * KRYLOV_TOLERANCE * bn, "{res:e}");
+        assert!(s.stats.krylov_iterations <= 10 && s.stats.lu == 0, "{:?}", s.stats);
+        // the symmetric part indefinite: LU at once
+        let (_, _, v) = matrix(n, -16.5, 0.3);
+        let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
+        s.factorize(&v, false).unwrap();
+        assert!(s.stats.lu == 1 && s.stats.llt_failures == 1, "{:?}", s.stats);
+        // a skew part that dwarfs the symmetric one: GMRES gives up, LU solves
+        let (_, _, v) = matrix(n, 0.0, 40.0);
+        let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
+        s.factorize(&v, false).unwrap();
+        let mut x = b.clone();
+        s.solve(&mut x).unwrap();
+        let res = residual(n, &cp, &ri, &v, &x, &b);
+        assert!(res < 1e-9 * bn && s.stats.krylov_fallbacks == 1 && s.stats.lu == 1, "{res:e} {:?}", s.stats);
+        s.factorize(&v, false).unwrap();
+        assert_eq!(s.stats.lu, 2, "the next matrix goes to LU");
+        // then GMRES is tried again (and fails again: two matrices skipped)
+        s.factorize(&v, false).unwrap();
+        s.solve(&mut x).unwrap();
+        assert!(s.stats.krylov_fallbacks == 2 && s.stats.lu == 3, "{:?}", s.stats);
+        for _ in 0..2 {
+            s.factorize(&v, false).unwrap();
+        }
+        assert_eq!(s.stats.lu, 5, "{:?}", s.stats);
+    }
+
     /// An LU factorization whose estimate exceeds the allowance is refused before anything is
     /// allocated; the Cholesky factorization needs none.
     #[test]
     fn lu_beyond_its_allowance_is_refused() {
         let (cp, ri, v) = matrix(150, 0.0, 0.3);
         let mut s = LinearSolver::with_method(150, &cp, &ri, Method::Supernodal).unwrap();
+        s.unsymmetric = Unsymmetric::Lu;
         let sizes = s.analyze().unwrap();
         assert!(sizes.values > 0 && sizes.lu > 8 * sizes.values, "{sizes:?}");
         s.lu_allowance = Some(1000);

@@ -60,6 +60,7 @@ impl Simulation {
     fn build(model: Model, method: Method) -> Result<Simulation, ModelError> {
         let asm = Assembly::new(&model)?;
         let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, method)?;
+        lin.unsymmetric = model.unsymmetric;
         let memory = Simulation::check_memory(&model, &asm, &mut lin)?;
         let newton = Newton::new(lin, asm.n);
         let mut state = State::initial(&model)?;
@@ -89,16 +90,26 @@ impl Simulation {
             Err(LinearError::Memory { what, bytes, .. }) => return Err(AllocError { what, bytes }.into()),
             Err(_) => return Ok(model.memory_estimate()),
         };
+        let unsymmetric = tangent_unsymmetric(model);
+        let krylov = unsymmetric && lin.uses_krylov();
+        let (n, nnz) = (asm.n as u64, asm.row_idx.len() as u64);
         let sizes = Sizes {
-            unknowns: asm.n as u64,
-            nonzeros: asm.row_idx.len() as u64,
+            unknowns: n,
+            nonzeros: nnz,
             factor,
-            lu: tangent_unsymmetric(model),
+            lu: unsymmetric && !krylov,
+            krylov: if krylov { crate::linsolve::krylov_bytes(n, nnz) } else { 0 },
         };
         let estimate = Estimate::after_analysis(&model.counts, &sizes).check(&model.memory_limit)?;
         let without_lu = estimate.total() - estimate.part(LU_PART);
         lin.lu_allowance = Some(model.memory_limit.bytes.saturating_sub(without_lu));
         Ok(estimate)
+    }
+
+    /// What the linear solver did: Cholesky and LU factorizations, GMRES solves and their
+    /// iterations.
+    pub fn linear_stats(&self) -> crate::linsolve::LinearStats {
+        self.newton.lin.stats
     }
 
     /// The memory estimate of this simulation (bytes by part), with the fill of its

@@ -75,6 +75,9 @@ pub struct Sizes {
     pub factor: FactorSizes,
     /// The tangent is unsymmetric by construction: the LU factorization will be needed.
     pub lu: bool,
+    /// The Krylov solver of unsymmetric tangents: its copies of the matrix and its basis
+    /// (bytes; 0 without).
+    pub krylov: u64,
 }
 
 /// An estimate by part (bytes).
@@ -142,6 +145,9 @@ impl Estimate {
         ];
         if s.lu {
             parts.push((LU_PART, f.lu));
+        }
+        if s.krylov > 0 {
+            parts.push(("Krylov solver", s.krylov));
         }
         Estimate { parts }
     }
@@ -217,7 +223,7 @@ mod tests {
     fn the_refined_estimate_counts_the_fill() {
         let c = plate(64);
         let f = FactorSizes { values: 5_000_000, scratch: 20 << 20, symbolic: 4 << 20, lu: 1 << 30 };
-        let s = Sizes { unknowns: 24_960, nonzeros: 1_320_120, factor: f, lu: false };
+        let s = Sizes { unknowns: 24_960, nonzeros: 1_320_120, factor: f, lu: false, krylov: 0 };
         let e = Estimate::after_analysis(&c, &s);
         assert_eq!(e.part("factorization"), 40_000_000 + (24 << 20));
         assert_eq!(e.part("LU factorization"), 0);

@@ -214,6 +214,10 @@ impl Model {
             analysis,
             total_mass,
             threads: scene.threads,
+            unsymmetric: match scene.unsymmetric_solver {
+                crate::scene::UnsymmetricSolver::Krylov => crate::linsolve::Unsymmetric::Krylov,
+                crate::scene::UnsymmetricSolver::Lu => crate::linsolve::Unsymmetric::Lu,
+            },
             reactions_wanted: scene
                 .results
                 .as_ref()

@@ -222,6 +222,8 @@ pub struct Model {
     pub total_mass: f64,
     /// Threads for element evaluation.
     pub threads: usize,
+    /// How unsymmetric Newton matrices are solved.
+    pub unsymmetric: crate::linsolve::Unsymmetric,
     /// The results files show reactions: every converged step books its forces.
     pub reactions_wanted: bool,
     /// The memory the simulation may use (bytes), fixed when the model is built.

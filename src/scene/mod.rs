@@ -78,6 +78,11 @@ pub struct Scene {
     /// one thread unless the scene asks for more; threads never outlive an evaluation.
     #[serde(default = "one_usize")]
     pub threads: usize,
+    /// How unsymmetric Newton matrices (damping, follower loads) are solved: `krylov` (GMRES
+    /// preconditioned by the Cholesky factorization of the symmetric part; the default) or
+    /// `lu` (sparse LU). Both give the exact Newton direction; see docs/scene.md.
+    #[serde(default)]
+    pub unsymmetric_solver: UnsymmetricSolver,
     /// What an FMU built from this scene exposes (parameters, inputs).
     #[serde(default)]
     pub fmi: FmiSpec,
@@ -601,7 +606,8 @@ pub enum InitialAcceleration {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, Copy)]
 #[serde(rename_all = "snake_case")]
 pub enum TangentKind {
-    /// The exact derivative (unsymmetric with damping or follower loads: LU).
+    /// The exact derivative (unsymmetric with damping or follower loads: GMRES on the
+    /// symmetric part's Cholesky factor, or LU; see `unsymmetric_solver`).
     Exact,
     /// Its symmetric part (Cholesky); exact when the problem is symmetric.
     Symmetric,
@@ -811,6 +817,15 @@ fn def_static_tol() -> f64 {
 }
 fn def_min_inc() -> f64 {
     1e-6
+}
+
+/// The solver of unsymmetric Newton matrices.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum UnsymmetricSolver {
+    #[default]
+    Krylov,
+    Lu,
 }
 
 /// Accuracy presets measured in docs/study.md (about 10 %, 1 % and 0.1 % on the tip

@@ -272,6 +272,17 @@ fn summary(scene: &Path, sim: &Simulation, res: &RunResult, out: Option<&Path>, 
         st.newton_iterations as f64 / st.steps.max(1) as f64,
         st.factorizations
     );
+    let lin = sim.linear_stats();
+    if lin.krylov_solves > 0 || lin.lu > 0 {
+        println!(
+            "linear       {} Cholesky, {} LU factorizations; {} GMRES solves ({:.2} iterations each, {} fell back to LU)",
+            lin.llt,
+            lin.lu,
+            lin.krylov_solves,
+            lin.krylov_iterations as f64 / lin.krylov_solves.max(1) as f64,
+            lin.krylov_fallbacks
+        );
+    }
     println!(
         "wall time    {:.3} s (elements and assembly {:.3} s, factorization {:.3} s, solves {:.3} s)",
         res.wall_seconds, st.time_assembly, st.time_factor, st.time_solve
