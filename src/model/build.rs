@@ -69,6 +69,24 @@ fn resolve_set(
     Ok(nodes)
 }
 
+/// The diagonal of the reference bounding box of the nodes (m); 1 m for a single point.
+fn model_size(mesh: &Mesh) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in &mesh.positions {
+        for d in 0..3 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let size = norm(&sub(&hi, &lo));
+    if size.is_finite() && size > 0.0 {
+        size
+    } else {
+        1.0
+    }
+}
+
 /// The mesh, and for an explicit mesh with node ids the map id -> node index.
 fn build_mesh(spec: &MeshSpec) -> Result<(Mesh, Option<BTreeMap<usize, usize>>), ModelError> {
     Ok(match spec {
@@ -173,6 +191,13 @@ impl Model {
                 if let Some(driven) = &mut a.driven {
                     driven.0 = driven_coordinate(&outputs, &map.dofs, &d.output)?;
                 }
+            }
+        }
+        if let Analysis::Dynamic(DynamicSettings { integrator: HhtSettings { error_control: Some(e), .. }, .. }) =
+            &mut analysis
+        {
+            if e.floor.is_nan() {
+                e.floor = 1e-2 * model_size(&mesh);
             }
         }
         match &analysis {

@@ -13,7 +13,7 @@ mod symmetry;
 
 pub use interface::Interface;
 pub use profile::Profile;
-pub use settings::{Analysis, DynamicSettings, HhtSettings, Quantity, StaticSettings};
+pub use settings::{Analysis, DynamicSettings, ErrorControl, HhtSettings, Quantity, StaticSettings};
 
 use crate::element::ElementRef;
 use crate::math::*;

@@ -79,6 +79,23 @@ pub struct HhtSettings {
     pub min_step: f64,
     /// With [`JacobianPolicy::Reuse`]: refresh the matrix after a step that took more iterations.
     pub reuse_iterations: usize,
+    /// Error-controlled step sizes; None: fixed steps of [`DynamicSettings::dt`].
+    pub error_control: Option<ErrorControl>,
+}
+
+/// Error-controlled stepping: each step's local position error estimate (see `analysis::hht`)
+/// is held below `tolerance` times the response's scale (the largest displacement so far, at
+/// least `floor`) per unit of the run's length `horizon`, so that the local errors of a whole
+/// run add up to about `tolerance` of the response.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorControl {
+    /// Relative tolerance (1).
+    pub tolerance: f64,
+    /// Floor of the response scale (m).
+    pub floor: f64,
+    /// The time over which the local errors may add up to the tolerance (s): the analysis'
+    /// `t_end`.
+    pub horizon: f64,
 }
 
 /// A dynamic analysis.
@@ -86,7 +103,7 @@ pub struct HhtSettings {
 pub struct DynamicSettings {
     /// End time (s) of a whole run.
     pub t_end: f64,
-    /// Internal step size (s).
+    /// Internal step size (s); with error control the first and the largest step.
     pub dt: f64,
     /// Time between output rows (s); None: every step.
     pub output_interval: Option<f64>,
@@ -214,6 +231,12 @@ impl From<&scene::IntegratorSpec> for HhtSettings {
             },
             min_step: s.min_step,
             reuse_iterations: s.reuse_iterations,
+            // the floor's default and the horizon are filled in by the model builder
+            error_control: s.error_tolerance.map(|tolerance| ErrorControl {
+                tolerance,
+                floor: s.error_floor.unwrap_or(f64::NAN),
+                horizon: f64::NAN,
+            }),
         }
     }
 }
@@ -221,12 +244,18 @@ impl From<&scene::IntegratorSpec> for HhtSettings {
 impl From<&scene::AnalysisSpec> for Analysis {
     fn from(a: &scene::AnalysisSpec) -> Self {
         match a {
-            scene::AnalysisSpec::Dynamic(d) => Analysis::Dynamic(DynamicSettings {
-                t_end: d.t_end,
-                dt: d.dt,
-                output_interval: d.output_interval,
-                integrator: HhtSettings::from(&d.integrator),
-            }),
+            scene::AnalysisSpec::Dynamic(d) => {
+                let mut integrator = HhtSettings::from(&d.integrator);
+                if let Some(e) = &mut integrator.error_control {
+                    e.horizon = d.t_end;
+                }
+                Analysis::Dynamic(DynamicSettings {
+                    t_end: d.t_end,
+                    dt: d.dt,
+                    output_interval: d.output_interval,
+                    integrator,
+                })
+            }
             scene::AnalysisSpec::Static(s) => Analysis::Static(StaticSettings::from(s)),
             scene::AnalysisSpec::Modal(m) => Analysis::Modal(ModalSettings {
                 modes: m.modes,

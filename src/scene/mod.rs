@@ -632,6 +632,16 @@ pub struct IntegratorSpec {
     /// With `jacobian: reuse`: refresh the matrix after a step that took more iterations.
     #[serde(default = "def_reuse_its")]
     pub reuse_iterations: usize,
+    /// Error-controlled stepping: the tolerance (1) of the time-integration error relative to
+    /// the response's scale; `dt` is then the first and the largest step. None: fixed steps
+    /// of `dt`.
+    #[serde(default)]
+    pub error_tolerance: Option<f64>,
+    /// With `error_tolerance`: the floor of the response scale (m), below which the error is
+    /// held to `error_tolerance` times this floor; default 1 % of the model's size (the
+    /// diagonal of its bounding box).
+    #[serde(default)]
+    pub error_floor: Option<f64>,
 }
 
 fn def_reuse_its() -> usize {
@@ -675,6 +685,8 @@ impl Default for IntegratorSpec {
             tangent: def_tangent(),
             min_step: def_min_step(),
             reuse_iterations: def_reuse_its(),
+            error_tolerance: None,
+            error_floor: None,
         }
     }
 }

@@ -634,6 +634,17 @@ impl Scene {
                 positive("analysis.dynamic.integrator.abstol", it.abstol)?;
                 positive("analysis.dynamic.integrator.min_step", it.min_step)?;
                 count("analysis.dynamic.integrator.max_iterations", it.max_iterations, 1, 1000)?;
+                if let Some(tol) = it.error_tolerance {
+                    if !(tol.is_finite() && tol > 0.0 && tol <= 0.1) {
+                        return Err(SceneError::new(
+                            "analysis.dynamic.integrator.error_tolerance",
+                            format!("value {tol} is not allowed: must be in (0, 0.1] (a relative error)"),
+                        ));
+                    }
+                }
+                if let Some(f) = it.error_floor {
+                    positive("analysis.dynamic.integrator.error_floor", f)?;
+                }
             }
             AnalysisSpec::Static(s) => {
                 static_spec("analysis.static", s)?;
