@@ -46,6 +46,10 @@ pub struct State {
     /// step doubles back towards the scene's dt (kept across `advance` calls, so one step per
     /// output row or communication step regrows too).
     pub good_steps: usize,
+    /// With error control: the largest displacement from the reference configuration seen so
+    /// far over the free position coordinates (m), the scale the error tolerance is relative
+    /// to. Zero without error control.
+    pub response_scale: f64,
 }
 
 impl Clone for State {
@@ -70,6 +74,7 @@ impl Clone for State {
         self.inputs_prev.clone_from(&o.inputs_prev);
         self.h_next = o.h_next;
         self.good_steps = o.good_steps;
+        self.response_scale = o.response_scale;
     }
 }
 
@@ -96,6 +101,7 @@ impl State {
             inputs_prev: vec![0.0; model.inputs.len()],
             h_next: h0,
             good_steps: 0,
+            response_scale: 0.0,
         })
     }
 
@@ -123,6 +129,8 @@ pub struct Stats {
     pub newton_iterations: usize,
     pub factorizations: usize,
     pub cutbacks: usize,
+    /// Steps refused by the error control (retried with a smaller step).
+    pub rejected_steps: usize,
     pub element_evaluations: usize,
     /// Newton residual norms of the last solve (for logs and convergence checks).
     pub last_residuals: Vec<f64>,
@@ -145,6 +153,7 @@ impl Clone for Stats {
         self.newton_iterations = o.newton_iterations;
         self.factorizations = o.factorizations;
         self.cutbacks = o.cutbacks;
+        self.rejected_steps = o.rejected_steps;
         self.element_evaluations = o.element_evaluations;
         self.last_residuals.clone_from(&o.last_residuals);
         self.time_assembly = o.time_assembly;

@@ -78,8 +78,8 @@ impl Run {
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct SimSnapshot {
     pub(crate) state: State,
-    /// steps, newton_iterations, factorizations, cutbacks, element_evaluations
-    pub(crate) counters: [u64; 5],
+    /// steps, newton_iterations, factorizations, cutbacks, element_evaluations, rejected_steps
+    pub(crate) counters: [u64; 6],
 }
 
 /// A complete FMU state: the mode, the run and the simulation (`fmi2GetFMUstate`; bytes by
@@ -91,23 +91,25 @@ pub struct Snapshot {
     pub(crate) sim: Option<SimSnapshot>,
 }
 
-fn counters(s: &Stats) -> [u64; 5] {
+fn counters(s: &Stats) -> [u64; 6] {
     [
         s.steps as u64,
         s.newton_iterations as u64,
         s.factorizations as u64,
         s.cutbacks as u64,
         s.element_evaluations as u64,
+        s.rejected_steps as u64,
     ]
 }
 
-fn stats(c: [u64; 5]) -> Stats {
+fn stats(c: [u64; 6]) -> Stats {
     Stats {
         steps: c[0] as usize,
         newton_iterations: c[1] as usize,
         factorizations: c[2] as usize,
         cutbacks: c[3] as usize,
         element_evaluations: c[4] as usize,
+        rejected_steps: c[5] as usize,
         ..Default::default()
     }
 }

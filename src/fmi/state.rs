@@ -17,7 +17,7 @@ use super::machine::Mode;
 use crate::simulation::State;
 
 pub const MAGIC: &[u8; 12] = b"ANCFSHELLFMU";
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 /// The largest step or iteration count a state may hold.
 const MAX_COUNT: u64 = 1 << 53;
 
@@ -165,6 +165,7 @@ fn put_sim(w: &mut W, ss: &SimSnapshot) {
     w.vec(&st.inputs_prev);
     w.f64(st.h_next);
     w.u64(st.good_steps as u64);
+    w.f64(st.response_scale);
     for c in ss.counters {
         w.u64(c);
     }
@@ -224,7 +225,8 @@ fn get_sim(r: &mut Rd) -> Result<SimSnapshot, String> {
     let inputs_prev = r.vec()?;
     let h_next = r.f64()?;
     let good_steps = r.u64()?;
-    let mut counters = [0u64; 5];
+    let response_scale = r.f64()?;
+    let mut counters = [0u64; 6];
     for c in &mut counters {
         *c = r.u64()?;
     }
@@ -233,8 +235,21 @@ fn get_sim(r: &mut Rd) -> Result<SimSnapshot, String> {
         return Err(format!("corrupted state: a step or iteration count above {MAX_COUNT}"));
     }
     let good_steps = good_steps as usize;
-    let state =
-        State { t, x, v, a, eas, prev_force, reactions, strain_energy, inputs, inputs_prev, h_next, good_steps };
+    let state = State {
+        t,
+        x,
+        v,
+        a,
+        eas,
+        prev_force,
+        reactions,
+        strain_energy,
+        inputs,
+        inputs_prev,
+        h_next,
+        good_steps,
+        response_scale,
+    };
     Ok(SimSnapshot { state, counters })
 }
 
@@ -267,16 +282,22 @@ fn check_run(run: &Run) -> Result<(), String> {
 /// The FMU never saves a non-finite simulation value (a step that produces one is rolled
 /// back): restored, it would give non-finite outputs with fmi2OK.
 fn check_sim(st: &State) -> Result<(), String> {
-    let ok = finite(&[st.t, st.strain_energy, st.h_next])
+    let ok = finite(&[st.t, st.strain_energy, st.h_next, st.response_scale])
         && [&st.x, &st.v, &st.a, &st.prev_force, &st.reactions, &st.inputs, &st.inputs_prev].iter().all(|v| finite(v))
         && st.eas.iter().all(|e| finite(e));
     if !ok {
-        return Err("corrupted state: non-finite simulation value (time, coordinates, forces or step size)".into());
+        return Err(
+            "corrupted state: non-finite simulation value (time, coordinates, forces, step size or response scale)"
+                .into(),
+        );
     }
     // the next internal step: a step of zero (or less) would never reach the end of the
     // communication step
     if st.h_next <= 0.0 {
         return Err(format!("corrupted state: next step size {} is not > 0", st.h_next));
+    }
+    if st.response_scale < 0.0 {
+        return Err(format!("corrupted state: response scale {} is negative", st.response_scale));
     }
     Ok(())
 }

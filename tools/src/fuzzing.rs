@@ -1455,8 +1455,8 @@ fn fields(p: &[u8]) -> (Spans, Spans) {
         for _ in 0..2 {
             vector(&mut o, 1, &mut single, &mut elems); // inputs, inputs_prev
         }
-        for _ in 0..7 {
-            one(&mut o, 8, &mut single); // h_next, good_steps, 5 counters
+        for _ in 0..9 {
+            one(&mut o, 8, &mut single); // h_next, good_steps, response scale, 6 counters
         }
     }
     single.retain(|&(o, w)| o + w <= p.len());
