@@ -14,7 +14,7 @@ use super::{wrms, AttemptError, Context, Forces, SolveError, State};
 use crate::assembly::{LoadPoint, TangentWeights};
 use crate::memory::{try_copy, try_vec, AllocError};
 use crate::model::settings::{InitialAcceleration, JacobianPolicy, TangentKind};
-use crate::model::{Dof, DynamicSettings, HhtSettings, Quantity};
+use crate::model::{Dof, DynamicSettings, ErrorControl, HhtSettings, Quantity};
 use crate::problem::Problem;
 
 /// The HHT-alpha integrator and its buffers (allocated once: no allocation per step).
@@ -140,11 +140,7 @@ impl Hht {
         self.hold = (cx.state.t, dt);
         let h_nominal = self.settings.dt;
         while cx.state.t < t_end - 1e-12 * h_nominal.max(t_end.abs() * 1e-3) {
-            let remaining = t_end - cx.state.t;
-            let mut h = cx.state.h_next.min(h_nominal);
-            if remaining < h * (1.0 + 1e-9) {
-                h = remaining;
-            }
+            let h = self.step_to_take(cx.state.h_next, t_end - cx.state.t);
             // the time must advance: at a large t a small step vanishes in rounding
             if cx.state.t + h <= cx.state.t {
                 let t = cx.state.t;
@@ -161,11 +157,30 @@ impl Hht {
         Ok(())
     }
 
+    /// The next internal step (s) from the proposal `h_next` and the time left to the end of
+    /// the `advance`: at most the scene's dt, clipped to land on the end. With error control a
+    /// remainder shorter than two steps is split in two equal steps (no sliver step at the end);
+    /// the proposal itself is kept for the next interval.
+    fn step_to_take(&self, h_next: f64, remaining: f64) -> f64 {
+        let h = h_next.min(self.settings.dt);
+        if remaining < h * (1.0 + 1e-9) {
+            remaining
+        } else if self.integrator().error_control.is_some() && remaining < 2.0 * h {
+            0.5 * remaining
+        } else {
+            h
+        }
+    }
+
     /// One internal step of at most `h`, halved on failure down to the minimum step; regrows
-    /// a cut-back step after successes.
+    /// a cut-back step after successes. With error control the step is also refused and
+    /// retried smaller while its error estimate exceeds 1, and the controller sets the next
+    /// step.
     fn step_with_cutback(&mut self, cx: &mut Context, mut h: f64) -> Result<(), SolveError> {
         let h_nominal = self.settings.dt;
         let reuse = self.integrator().jacobian == JacobianPolicy::Reuse;
+        let proposed = cx.state.h_next.min(h_nominal);
+        let mut refused = false;
         loop {
             self.backup.clone_from(cx.state);
             let mut result = self.try_step(cx, h);
@@ -175,8 +190,25 @@ impl Hht {
                 cx.newton.forget();
                 result = self.try_step(cx, h);
             }
-            match result {
-                Ok(()) => {
+            match (result, self.integrator().error_control) {
+                (Ok(()), Some(ec)) => {
+                    let err = self.error_estimate(cx, h, &ec);
+                    if err <= 1.0 {
+                        cx.stats.steps += 1;
+                        let step = Taken { h, proposed, refused };
+                        cx.state.h_next = self.controller().next_step(&step, err);
+                        return Ok(());
+                    }
+                    cx.state.clone_from(&self.backup);
+                    cx.stats.rejected_steps += 1;
+                    refused = true;
+                    h *= self.controller().retry_factor(err);
+                    if h < self.integrator().min_step {
+                        let reason = format!("the error estimate {err:.3e} stays above 1");
+                        return Err(SolveError::NoConvergence { t: cx.state.t, h, reason });
+                    }
+                }
+                (Ok(()), None) => {
                     cx.stats.steps += 1;
                     cx.state.good_steps += 1;
                     // regrow a cut-back step (from h_next: a short final step of an interval
@@ -187,11 +219,12 @@ impl Hht {
                     }
                     return Ok(());
                 }
-                Err(e) => {
+                (Err(e), _) => {
                     cx.state.clone_from(&self.backup);
                     cx.newton.forget();
                     cx.stats.cutbacks += 1;
                     cx.state.good_steps = 0;
+                    refused = true;
                     h *= 0.5;
                     if h < self.integrator().min_step {
                         return Err(SolveError::NoConvergence { t: cx.state.t, h: 2.0 * h, reason: format!("{e}") });
@@ -200,6 +233,74 @@ impl Hht {
                 }
             }
         }
+    }
+
+    /// The step-size controller of error-controlled stepping.
+    fn controller(&self) -> Controller {
+        Controller { h_max: self.settings.dt, h_min: self.integrator().min_step }
+    }
+
+    /// The local error estimate of the step of size `h` just taken (the state holds its end,
+    /// `next.a1` the accelerations at its start), in the norm of the error control: up to 1
+    /// accepts the step. Updates the state's response scale with the new displacements.
+    ///
+    /// With j = da/dt (m/s^3), HHT's accelerations satisfy the equation of motion at
+    /// t_{n+1} + alpha h, so a_n = a(t_n) + alpha h j + O(h^2), and the local error of the
+    /// Newmark position update is e = (beta - 1/6 + alpha/2) h^3 j = (1/12 + alpha^2/4) h^2
+    /// (a_{n+1} - a_n) + O(h^4) (beta = (1 - alpha)^2/4; 1/12 at alpha = 0). It is filtered
+    /// through the step's Newton matrix S = M + (1 + alpha)(gamma h D + beta h^2 K):
+    /// e_f = S^-1 M e keeps the error of the modes the step resolves (omega h << 1) and damps
+    /// that of the stiff modes it does not follow, whose actual error is bounded by their small
+    /// amplitude (the raw estimate overstates it by (omega h)^2). The estimate is the RMS over
+    /// the free position coordinates of e_f / (`tolerance` (h / horizon) scale), with the
+    /// scale the largest displacement seen so far and at least the floor: the local errors of
+    /// a whole run then add up to about `tolerance` times the response's scale. Gradient
+    /// coordinates are left out: their error follows from the positions', and the sudden
+    /// local bending at a point load would otherwise hold the step small for long.
+    fn error_estimate(&mut self, cx: &mut Context, h: f64, ec: &ErrorControl) -> f64 {
+        let allowed = ec.tolerance * (h / ec.horizon).min(1.0) * self.update_scale(cx).max(ec.floor);
+        let alpha = self.integrator().alpha;
+        let c = (1.0 / 12.0 + 0.25 * alpha * alpha) * h * h;
+        // e into next.x1 and M e into next.v1 (both scratch once the step is taken)
+        let n = &mut self.next;
+        n.x1.fill(0.0);
+        for &g in cx.problem.free() {
+            n.x1[g] = c * (cx.state.a[g] - n.a1[g]);
+        }
+        cx.problem.mass_times(&n.x1, &mut n.v1);
+        let free = cx.problem.free();
+        let me = &n.v1;
+        let fill = |rhs: &mut [f64]| {
+            for (i, &g) in free.iter().enumerate() {
+                rhs[i] = me[g];
+            }
+        };
+        let Ok(filtered) = cx.newton.solve_factorized(fill, cx.stats) else { return f64::INFINITY };
+        let (mut sum, mut count) = (0.0, 0usize);
+        for (i, &g) in free.iter().enumerate() {
+            if g % 6 < 3 {
+                sum += (filtered[i] / allowed).powi(2);
+                count += 1;
+            }
+        }
+        if count == 0 {
+            return 0.0;
+        }
+        (sum / count as f64).sqrt()
+    }
+
+    /// Raises the state's response scale to the largest displacement from the reference
+    /// configuration of a free position coordinate at the step's end (m); returns it.
+    fn update_scale(&self, cx: &mut Context) -> f64 {
+        let mesh = &cx.problem.model.mesh;
+        let s = &mut *cx.state;
+        for &g in cx.problem.free() {
+            let (node, k) = (g / 6, g % 6);
+            if k < 3 {
+                s.response_scale = s.response_scale.max((s.x[g] - mesh.positions[node][k]).abs());
+            }
+        }
+        s.response_scale
     }
 
     /// The predictor: a1 = a, the inputs at the step's end (every input moves linearly from
@@ -347,5 +448,73 @@ impl NewtonSystem for StepSystem<'_, '_> {
 
     fn singular(&self) -> AttemptError {
         AttemptError::Diverged("linear solve gave non-finite values".into())
+    }
+}
+
+/// A step the error control accepted.
+struct Taken {
+    /// Its size (s).
+    h: f64,
+    /// The step the controller had proposed for it (s): larger when the step was shortened to
+    /// land on the end of the `advance`.
+    proposed: f64,
+    /// Whether a larger try of it was refused (by the error estimate or by Newton).
+    refused: bool,
+}
+
+/// The step-size controller: the error estimate of a step of size h goes as h^2 (a local
+/// error of order h^3 per unit step h), so the step that gives an estimate of 1 is
+/// h err^(-1/2), taken with a safety factor and limited in its change per step.
+struct Controller {
+    /// The largest step, the scene's dt (s).
+    h_max: f64,
+    /// The smallest step (s).
+    h_min: f64,
+}
+
+impl Controller {
+    const SAFETY: f64 = 0.9;
+    /// Most growth of the step per step.
+    const GROW_MAX: f64 = 2.0;
+    /// Most reduction of the step per step or retry.
+    const SHRINK_MIN: f64 = 0.2;
+    /// A growth below this is not taken (a kept Newton matrix stays valid).
+    const DEADBAND: f64 = 1.2;
+
+    /// The controller's ideal factor for the step size.
+    fn ideal(err: f64) -> f64 {
+        if err > 0.0 {
+            Self::SAFETY / err.sqrt()
+        } else {
+            Self::GROW_MAX
+        }
+    }
+
+    /// The factor for the retry of a step refused with estimate `err` (> 1 or not finite).
+    fn retry_factor(&self, err: f64) -> f64 {
+        if err.is_finite() {
+            Self::ideal(err).clamp(Self::SHRINK_MIN, Self::SAFETY)
+        } else {
+            Self::SHRINK_MIN
+        }
+    }
+
+    /// The step (s) to try after the accepted step `step` with estimate `err` (<= 1). After a
+    /// refusal the step does not grow; after a step shortened to land on the end of the
+    /// `advance` the proposal is kept unless the estimate asks for less.
+    fn next_step(&self, step: &Taken, err: f64) -> f64 {
+        let f = Self::ideal(err);
+        let h = if step.refused {
+            step.h * f.clamp(Self::SHRINK_MIN, 1.0)
+        } else if step.h < step.proposed {
+            step.proposed.min(step.h * f.max(Self::SHRINK_MIN))
+        } else if f < 1.0 {
+            step.h * f.max(Self::SHRINK_MIN)
+        } else if f < Self::DEADBAND {
+            step.h
+        } else {
+            step.h * f.min(Self::GROW_MAX)
+        };
+        h.clamp(self.h_min, self.h_max)
     }
 }

@@ -107,6 +107,22 @@ impl Newton {
         Ok(&self.rhs)
     }
 
+    /// Solves with the factorization of the last Newton matrix (e.g. to filter an error
+    /// estimate through it): `fill` writes the right-hand side into the reduced buffer, the
+    /// solution is returned in it. Allocates nothing.
+    pub fn solve_factorized(
+        &mut self,
+        fill: impl FnOnce(&mut [f64]),
+        stats: &mut Stats,
+    ) -> Result<&[f64], LinearError> {
+        fill(&mut self.rhs);
+        let t_s = Instant::now();
+        let solved = self.lin.solve(&mut self.rhs);
+        stats.time_solve += t_s.elapsed().as_secs_f64();
+        solved?;
+        Ok(&self.rhs)
+    }
+
     /// Runs Newton on `sys`. Returns the number of corrections applied; the residual norms are
     /// left in `stats.last_residuals`.
     pub fn solve<S: NewtonSystem>(
