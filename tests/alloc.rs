@@ -61,6 +61,19 @@ fn stepping_allocates_nothing() {
     );
     eprintln!("allocations in 50 Iso steps, HHT alpha -0.1, Jacobian reuse: {n}");
     assert_eq!(n, 0);
+    // error control: estimate, filter solve, refused steps and the controller
+    let n = count_steps(
+        "iso_plate.json",
+        &[
+            "analysis.dynamic.integrator.alpha=-0.05",
+            "analysis.dynamic.integrator.initial_acceleration=consistent",
+            "analysis.dynamic.integrator.error_tolerance=1e-3",
+        ],
+        50,
+    );
+    eprintln!("allocations in 50 error-controlled Iso advances: {n}");
+    assert_eq!(n, 0);
+    assert_eq!(n, 0);
     let n = count_steps("ort_cylinder.json", &[], 20);
     eprintln!("allocations in 20 Ort cylinder steps: {n}");
     assert_eq!(n, 0);
