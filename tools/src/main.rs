@@ -265,7 +265,14 @@ fn summary(scene: &Path, sim: &Simulation, res: &RunResult, out: Option<&Path>, 
     let (nodes, elements, unknowns) = sim.size();
     println!("scene        {}", scene.display());
     println!("model        {nodes} nodes, {elements} elements, {unknowns} unknowns");
-    println!("steps        {} ({} cut-backs)", st.steps, st.cutbacks);
+    if st.rejected_steps > 0 {
+        println!(
+            "steps        {} ({} cut-backs, {} refused by the error control)",
+            st.steps, st.cutbacks, st.rejected_steps
+        );
+    } else {
+        println!("steps        {} ({} cut-backs)", st.steps, st.cutbacks);
+    }
     println!(
         "newton       {} iterations ({:.2} per step), {} factorizations",
         st.newton_iterations,
