@@ -157,7 +157,7 @@ fn bad_error_settings_are_refused_with_field_and_value() {
         ("analysis.dynamic.integrator.error_tolerance=0.5", "analysis.dynamic.integrator.error_tolerance", "value 0.5"),
         ("analysis.dynamic.integrator.error_floor=0", "analysis.dynamic.integrator.error_floor", "value 0"),
     ] {
-        let e = Scene::load(&p, &[set.to_string()]).err().expect(set).to_string();
+        let e = Scene::load(&p, &[set.to_string()]).expect_err(set).to_string();
         assert!(e.contains(field) && e.contains(value), "{set}: {e}");
     }
 }
