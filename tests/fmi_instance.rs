@@ -326,3 +326,39 @@ fn state_restore_with_jacobian_reuse() {
     println!("jacobian reuse: restored in the same instance {:.2e} m, in a fresh one {:.2e} m", d(&a, &b), d(&a, &c));
     assert!(d(&a, &b) < 1e-9 && d(&a, &c) < 1e-9);
 }
+
+/// Error-controlled steps through the FMU: communication steps of 10 ms, an FMU state taken
+/// mid-run (response scale and the controller's proposed step in it) gives the same steps
+/// after a restore, in the same instance and through bytes in a fresh one.
+#[test]
+fn error_controlled_steps_restore_exactly() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fmi-error-control").join("resources");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(ISO)).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["analysis"]["dynamic"]["dt"] = serde_json::json!(0.02);
+    v["analysis"]["dynamic"]["integrator"] = serde_json::json!({
+        "jacobian": "once_per_step", "reltol": 1e-6, "error_tolerance": 1e-3
+    });
+    std::fs::write(dir.join("iso_plate.json"), serde_json::to_string(&v).unwrap()).unwrap();
+    let mk = || {
+        Instance::new(Logger::new(Sink::C { logger: None, env: std::ptr::null_mut() }, "e", false), &dir, None, None)
+            .unwrap()
+    };
+    let mut i = mk();
+    init(&mut i);
+    let z = vr(&i, "tip.z");
+    steps(&mut i, 0, 10, 0.01, z);
+    assert_eq!(i.time(), 0.1);
+    let snap = i.snapshot();
+    let bytes = i.serialize(&snap);
+    let a = steps(&mut i, 10, 10, 0.01, z);
+    assert_eq!(i.restore(&snap), fmi2OK);
+    assert_eq!(steps(&mut i, 10, 10, 0.01, z), a);
+    let mut j = mk();
+    let s2 = j.deserialize(&bytes).unwrap();
+    assert_eq!(s2, snap);
+    assert_eq!(j.restore(&s2), fmi2OK);
+    assert_eq!(steps(&mut j, 10, 10, 0.01, z), a);
+    assert!(a[9] < -0.1, "the tip moved: {}", a[9]);
+}
