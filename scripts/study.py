@@ -193,7 +193,7 @@ def plate_mesh(n):
 FAMILIES = {
     # the scene's own integrator block: alpha 0, a0 = 0, symmetric tangent, 100 iterations
     "chrono": "Chrono-compatible (α 0, a0 zero)",
-    # the solver's defaults: alpha -0.05, consistent a0, exact tangent, 20 iterations
+    # the solver's defaults (alpha -0.05, consistent a0, 20 iterations) with the exact tangent
     "hht": "default HHT (α −0.05, a0 consistent)",
 }
 
@@ -201,7 +201,9 @@ FAMILIES = {
 def dyn(family, dt, reltol, jac, extra=None, t_end=T_SWEEP):
     s = {}
     if family == "hht":
-        s[INT] = {}
+        # the study's HHT family keeps the exact tangent it was measured with (the default
+        # tangent is the symmetric part since 2026-12-21: BENCHMARKS.md, "Damped models")
+        s[INT] = {"tangent": "exact"}
     s.update({"analysis.dynamic.t_end": t_end, "analysis.dynamic.dt": dt, "analysis.dynamic.output_interval": OUT_DT,
               f"{INT}.reltol": reltol, f"{INT}.jacobian": jac})
     s.update({f"{INT}.{k}": v for k, v in (extra or {}).items()})

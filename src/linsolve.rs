@@ -83,15 +83,22 @@ enum Factored {
 /// How unsymmetric matrices are solved (sparse methods; dense systems always use LU).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Unsymmetric {
+    /// LU below [`KRYLOV_MIN_UNKNOWNS`] unknowns, GMRES from there on.
+    #[default]
+    Auto,
     /// GMRES preconditioned by the Cholesky factorization of the symmetric part, to a relative
     /// residual of [`KRYLOV_TOLERANCE`]; LU when the symmetric part is indefinite or GMRES
     /// does not converge within [`KRYLOV_MAX_ITERATIONS`] (then the next 1, 2, 4, ... up to
     /// [`KRYLOV_MAX_SKIP`] matrices go to LU directly while GMRES keeps failing).
-    #[default]
     Krylov,
     /// Sparse LU with partial pivoting (COLAMD ordering).
     Lu,
 }
+
+/// From this many unknowns on, [`Unsymmetric::Auto`] uses GMRES: the measured crossover on
+/// damped laminates (BENCHMARKS.md, "Damped models": LU 1.2x faster at 432 unknowns, equal at
+/// 936, GMRES 1.2x faster at 1632 and 2.1x at 6336).
+pub const KRYLOV_MIN_UNKNOWNS: usize = 1000;
 
 /// GMRES stops at `|b - A x| <= KRYLOV_TOLERANCE |b|`: the accuracy of a direct solve.
 pub const KRYLOV_TOLERANCE: f64 = 1e-12;
@@ -288,7 +295,12 @@ impl LinearSolver {
     /// Whether unsymmetric matrices will be solved by GMRES (a sparse method and
     /// [`Unsymmetric::Krylov`]).
     pub fn uses_krylov(&self) -> bool {
-        self.unsymmetric == Unsymmetric::Krylov && self.method != Method::Dense && self.n > 0
+        let wanted = match self.unsymmetric {
+            Unsymmetric::Auto => self.n >= KRYLOV_MIN_UNKNOWNS,
+            Unsymmetric::Krylov => true,
+            Unsymmetric::Lu => false,
+        };
+        wanted && self.method != Method::Dense && self.n > 0
     }
 
     /// Computes the symbolic Cholesky factorization (sparse methods; once) and returns the
@@ -495,7 +507,7 @@ impl LinearSolver {
             if self.record_llt(ok, Factored::Llt) {
                 return Ok(());
             }
-        } else if self.unsymmetric == Unsymmetric::Krylov && !self.krylov_unusable {
+        } else if self.uses_krylov() && !self.krylov_unusable {
             if self.krylov_skip > 0 {
                 self.krylov_skip -= 1;
             } else if self.factorize_krylov(vals)? {
@@ -769,6 +781,7 @@ mod tests {
         let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let (cp, ri, v) = matrix(n, 0.0, 0.05);
         let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
+        s.unsymmetric = Unsymmetric::Krylov;
         s.factorize(&v, false).unwrap();
         let mut x = b.clone();
         s.solve(&mut x).unwrap();
@@ -778,11 +791,13 @@ mod tests {
         // the symmetric part indefinite: LU at once
         let (_, _, v) = matrix(n, -16.5, 0.3);
         let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
+        s.unsymmetric = Unsymmetric::Krylov;
         s.factorize(&v, false).unwrap();
         assert!(s.stats.lu == 1 && s.stats.llt_failures == 1, "{:?}", s.stats);
         // a skew part that dwarfs the symmetric one: GMRES gives up, LU solves
         let (_, _, v) = matrix(n, 0.0, 40.0);
         let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
+        s.unsymmetric = Unsymmetric::Krylov;
         s.factorize(&v, false).unwrap();
         let mut x = b.clone();
         s.solve(&mut x).unwrap();

@@ -425,11 +425,11 @@ fn hht_negative_alpha_dissipates_energy_in_free_vibration() {
 // Order of accuracy in time
 // ---------------------------------------------------------------------------------------------
 
-/// Tip z of the Iso plate (HHT alpha = -0.05, full Newton to 1e-8, consistent initial
+/// Tip z of the Iso plate (HHT alpha = -0.05, full Newton on the exact tangent to 1e-8, consistent initial
 /// acceleration) over the first 0.2 s at step `dt`, sampled every `every` steps.
 fn iso_tip_z(dt: f64, every: usize) -> Vec<f64> {
     let integrator = r#"analysis.dynamic.integrator={"alpha": -0.05, "reltol": 1e-8, "abstol": 1e-8,
-        "jacobian": "every_iteration", "initial_acceleration": "consistent", "max_iterations": 50}"#;
+        "jacobian": "every_iteration", "tangent": "exact", "initial_acceleration": "consistent", "max_iterations": 50}"#;
     let dts = format!("analysis.dynamic.dt={dt}");
     let mut sim = Simulation::new(&scene("iso_plate.json", &[integrator, &dts, "analysis.dynamic.t_end=0.2"])).unwrap();
     let rows = run_steps(&mut sim, (0.2 / dt).round() as usize);

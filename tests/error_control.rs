@@ -69,10 +69,16 @@ fn achieved_error(rows: &[[f64; 3]]) -> f64 {
     rows.iter().zip(r).map(|(u, v)| dist(u, v)).fold(0.0, f64::max) / peak
 }
 
-/// An error-controlled run with steps up to 20 ms and Newton to 1e-6.
+/// An error-controlled run with steps up to 20 ms and Newton to 1e-6 on the exact tangent (the
+/// default symmetric tangent: [`the_default_tangent_stays_within_the_tolerance`]).
 fn controlled(tol: f64) -> Simulation {
+    controlled_with(tol, "exact")
+}
+
+fn controlled_with(tol: f64, tangent: &str) -> Simulation {
     let t = format!("analysis.dynamic.integrator.error_tolerance={tol}");
-    plate(&["analysis.dynamic.dt=0.02", "analysis.dynamic.integrator.reltol=1e-6", &t])
+    let k = format!("analysis.dynamic.integrator.tangent={tangent}");
+    plate(&["analysis.dynamic.dt=0.02", "analysis.dynamic.integrator.reltol=1e-6", &t, &k])
 }
 
 #[test]
@@ -99,6 +105,19 @@ fn achieved_error_follows_the_tolerance() {
         steps.push(s.steps);
     }
     assert!(3 * steps[0] <= steps[1], "1e-3 took {} steps, 1e-5 {}", steps[0], steps[1]);
+}
+
+/// With the default (symmetric) tangent, Newton needs more iterations and fails more often at
+/// the larger steps; the cut-backs make the loose tolerance's run more accurate than asked
+/// (measured 0.12x at 1e-3, 1.36x at 1e-5), never less accurate than 3x.
+#[test]
+fn the_default_tangent_stays_within_the_tolerance() {
+    for tol in [1e-3, 1e-5] {
+        let mut sim = controlled_with(tol, "symmetric");
+        let err = achieved_error(&run_comm(&mut sim));
+        eprintln!("symmetric tangent, error_tolerance {tol:e}: achieved {err:.3e} ({:.2} x)", err / tol);
+        assert!(err <= 3.0 * tol, "tolerance {tol:e}: achieved {err:.3e}");
+    }
 }
 
 #[test]

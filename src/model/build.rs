@@ -240,6 +240,7 @@ impl Model {
             total_mass,
             threads: scene.threads,
             unsymmetric: match scene.unsymmetric_solver {
+                crate::scene::UnsymmetricSolver::Auto => crate::linsolve::Unsymmetric::Auto,
                 crate::scene::UnsymmetricSolver::Krylov => crate::linsolve::Unsymmetric::Krylov,
                 crate::scene::UnsymmetricSolver::Lu => crate::linsolve::Unsymmetric::Lu,
             },

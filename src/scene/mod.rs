@@ -79,8 +79,9 @@ pub struct Scene {
     #[serde(default = "one_usize")]
     pub threads: usize,
     /// How unsymmetric Newton matrices (damping, follower loads) are solved: `krylov` (GMRES
-    /// preconditioned by the Cholesky factorization of the symmetric part; the default) or
-    /// `lu` (sparse LU). Both give the exact Newton direction; see docs/scene.md.
+    /// preconditioned by the Cholesky factorization of the symmetric part), `lu` (sparse LU),
+    /// or `auto` (the default: LU below 1000 unknowns, Krylov above). All give the exact Newton
+    /// direction; see docs/scene.md.
     #[serde(default)]
     pub unsymmetric_solver: UnsymmetricSolver,
     /// What an FMU built from this scene exposes (parameters, inputs).
@@ -672,8 +673,10 @@ fn def_jac() -> JacobianUpdate {
 fn def_a0() -> InitialAcceleration {
     InitialAcceleration::Consistent
 }
+/// The symmetric part: on damped models it costs a few more Newton iterations than the exact
+/// tangent and much less per iteration (BENCHMARKS.md, "Damped models").
 fn def_tangent() -> TangentKind {
-    TangentKind::Exact
+    TangentKind::Symmetric
 }
 fn def_min_step() -> f64 {
     1e-9
@@ -835,7 +838,9 @@ fn def_min_inc() -> f64 {
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum UnsymmetricSolver {
+    /// LU below 1000 unknowns, Krylov from there on (the measured crossover).
     #[default]
+    Auto,
     Krylov,
     Lu,
 }

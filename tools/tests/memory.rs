@@ -91,7 +91,15 @@ fn the_library_refuses_before_building_and_with_the_fill() {
 
 #[test]
 fn an_unsymmetric_tangent_counts_the_lu_factorization() {
-    let damped = scene("iso_plate_static.json", &["mesh.plate.nx=16", "mesh.plate.ny=16", "structural_damping=0.05"]);
+    let mut damped =
+        scene("iso_plate_static.json", &["mesh.plate.nx=16", "mesh.plate.ny=16", "structural_damping=0.05"]);
+    // the Krylov solver (the default at this size) needs its copies of the matrix and its basis
+    // instead: a few matrices' worth, no LU part
+    let sim = Simulation::new(&damped).unwrap();
+    let (krylov, values) = (sim.memory_estimate().part("Krylov solver"), sim.memory_estimate().part("matrix values"));
+    assert!(krylov > values && krylov < 4 * values, "{:?}", sim.memory_estimate());
+    assert_eq!(sim.memory_estimate().part("LU factorization"), 0);
+    damped.unsymmetric_solver = ancf_shell::scene::UnsymmetricSolver::Lu;
     let sim = Simulation::new(&damped).unwrap();
     let lu = sim.memory_estimate().part("LU factorization");
     assert!(lu > 0, "{:?}", sim.memory_estimate());
