@@ -10,8 +10,14 @@ use crate::model::{Dof, Load, Model, Quantity};
 /// Marks a matrix entry that belongs to a constrained coordinate.
 const SKIP: u32 = u32::MAX;
 
-/// Below this many elements per thread, threads cost more than they save.
-const PARALLEL_MIN_ELEMENTS: usize = 128;
+/// Fewest elements each thread of the element loop gets: a mesh of fewer than twice this many
+/// elements is evaluated on one thread. Measured (BENCHMARKS.md, "Threads for the element
+/// loop"): below it, starting a thread and summing its force and matrix buffers cost more than
+/// its share of the elements saves.
+pub const MIN_ELEMENTS_PER_THREAD: usize = 128;
+
+/// Most threads of the element loop (the scene's `threads` range).
+pub const MAX_THREADS: usize = 64;
 
 /// Weights of the tangents an assembly writes into the matrix values: `ck K + cd D` (K the
 /// stiffness, D the damping tangent; follower loads add to K).
@@ -210,6 +216,8 @@ pub struct Assembly {
     pub symmetric: bool,
     /// Threads for the element loop (1: serial). Used only on meshes large enough to pay.
     pub threads: usize,
+    /// Fewest elements per thread ([`MIN_ELEMENTS_PER_THREAD`]; lowered by benchmarks only).
+    pub min_per_thread: usize,
     ws_points: usize,
     pool: Vec<ThreadBuffers>,
 }
@@ -406,9 +414,17 @@ impl Assembly {
             elem_dofs,
             symmetric: true,
             threads: model.threads,
+            min_per_thread: MIN_ELEMENTS_PER_THREAD,
             ws_points: max_pts,
             pool: Vec::new(),
         })
+    }
+
+    /// Threads the element loop uses on `nel` elements: the requested ones (1 to
+    /// [`MAX_THREADS`]), as many as give each thread `min_per_thread` elements at least.
+    pub fn threads_for(&self, nel: usize) -> usize {
+        let affordable = (nel / self.min_per_thread.max(1)).max(1);
+        self.threads.clamp(1, MAX_THREADS).min(affordable)
     }
 
     /// Internal forces of elements and springs at (x, v) into `f` (all coordinates, zeroed
@@ -431,7 +447,7 @@ impl Assembly {
         }
         let nl = model.section.layers.len();
         let nel = model.elements.len();
-        let threads = self.threads.clamp(1, 64).min(nel.div_ceil(PARALLEL_MIN_ELEMENTS).max(1));
+        let threads = self.threads_for(nel);
         let mut energy;
         if threads <= 1 {
             let job = ElementJob {

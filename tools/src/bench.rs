@@ -328,3 +328,74 @@ pub fn memory_once(n: usize, damping: f64) -> Result<(usize, u64, u64, f64, f64,
     let ok = sim.solve_static(|_, _| {}).is_ok();
     Ok((sim.model.free.len(), before, after, start, peak_memory_mib(), ok))
 }
+
+/// Seconds of wall time of `calls` calls of `f`.
+fn wall_of(calls: usize, f: &mut dyn FnMut()) -> f64 {
+    let t0 = wall_seconds();
+    for _ in 0..calls {
+        f();
+    }
+    (wall_seconds() - t0) / calls as f64
+}
+
+/// One element loop with tangent (internal forces + scatter assembly) of the clamped plate of
+/// `n` x `n` elements on 1 and on 2 threads, the threshold lifted so that 2 threads run on
+/// every mesh: alternating 1- and 2-thread samples of at least ~20 ms each, wall time:
+/// (elements, median seconds per assembly on 1 thread, on 2 threads).
+pub fn threads_timing(n: usize, repeats: usize) -> (usize, f64, f64) {
+    let model = Model::new(&square_plate(n, 2)).expect("model");
+    let mut asm = Assembly::new(&model).expect("assembly");
+    asm.min_per_thread = 1;
+    let x = model.reference_state();
+    let v = vec![0.0; x.len()];
+    let mut f = vec![0.0; x.len()];
+    let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
+    let nel = model.elements.len();
+    // ~5 us per element and call: enough calls for ~20 ms per sample
+    let calls = (4000 / nel).max(1);
+    let mut times = [Vec::new(), Vec::new()];
+    for r in 0..repeats + 1 {
+        for k in [r % 2, 1 - r % 2] {
+            asm.threads = k + 1;
+            let mut one = || {
+                asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+            };
+            let t = wall_of(calls, &mut one);
+            if r > 0 {
+                times[k].push(t);
+            }
+        }
+    }
+    let [t1, t2] = times;
+    (nel, stats(t1).0, stats(t2).0)
+}
+
+/// One Newton iteration (assembly with tangent, numeric factorization, solve) of the clamped
+/// plate of `n` x `n` elements with the element loop on 1 and on 2 threads (the library's
+/// threshold applies), alternating, wall time: (unknowns, median seconds on 1 thread, on 2).
+pub fn iteration_threads(n: usize, repeats: usize) -> (usize, f64, f64) {
+    let model = Model::new(&square_plate(n, 2)).expect("model");
+    let mut asm = Assembly::new(&model).expect("assembly");
+    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto).expect("linear solver");
+    let x = model.reference_state();
+    let v = vec![0.0; x.len()];
+    let mut f = vec![0.0; x.len()];
+    let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
+    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+    lin.factorize(&asm.vals, true).expect("factorization");
+    let mut times = [Vec::new(), Vec::new()];
+    for r in 0..repeats {
+        for k in [r % 2, 1 - r % 2] {
+            asm.threads = k + 1;
+            let mut one = || {
+                asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+                lin.factorize(&asm.vals, true).expect("factorization");
+                let mut rhs: Vec<f64> = model.free.iter().map(|&g| 1.0 + f[g]).collect();
+                lin.solve(&mut rhs).expect("solve");
+            };
+            times[k].push(wall_of(1, &mut one));
+        }
+    }
+    let [t1, t2] = times;
+    (asm.n, stats(t1).0, stats(t2).0)
+}

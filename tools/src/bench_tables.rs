@@ -25,8 +25,9 @@ pub fn cli(args: &[String]) -> Result<(), String> {
         "cases" => cases(),
         "memory" => memory(args),
         "memory-one" => memory_one(args),
+        "threads" => threads(args),
         other => Err(format!(
-            "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], cases, accuracy, fmu, memory [sizes] [damping])"
+            "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], threads [sizes] [iteration sizes], cases, accuracy, fmu, memory [sizes] [damping])"
         )),
     }
 }
@@ -273,5 +274,29 @@ fn memory_one(args: &[String]) -> Result<(), String> {
     let (dofs, before, after, start, peak, ok) = memory_once(n, damping)?;
     let mib = |b: u64| b as f64 / 1048576.0;
     println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {peak:.1} | {:.1} | {ok} |", mib(before), mib(after), peak - start);
+    Ok(())
+}
+
+/// The element loop (internal forces + tangent assembly) on 1 and 2 threads by plate size, then
+/// one Newton iteration (assembly + factorization + solve) on 1 and 2 threads.
+pub fn threads(args: &[String]) -> Result<(), String> {
+    let sizes = |i: usize, default: &[usize]| -> Vec<usize> {
+        args.get(i).map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect()).unwrap_or(default.to_vec())
+    };
+    println!("element loop with tangent, wall time, median of 15 alternating samples");
+    println!("| plate | elements | 1 thread (ms) | 2 threads (ms) | 1 thread / 2 threads |");
+    println!("|---|---|---|---|---|");
+    for n in sizes(1, &[2, 4, 6, 8, 10, 12, 16, 24, 32, 64]) {
+        let (nel, t1, t2) = threads_timing(n, 15);
+        println!("| {n}x{n} | {nel} | {:.4} | {:.4} | {:.2} |", t1 * 1e3, t2 * 1e3, t1 / t2);
+    }
+    println!("\none Newton iteration (assembly + factorization + solve), wall time, median of alternating runs");
+    println!("| plate | unknowns | 1 thread (s) | 2 threads (s) | 1 thread / 2 threads |");
+    println!("|---|---|---|---|---|");
+    for n in sizes(2, &[16, 32, 64, 128]) {
+        let repeats = if n >= 128 { 5 } else { 9 };
+        let (dofs, t1, t2) = iteration_threads(n, repeats);
+        println!("| {n}x{n} | {dofs} | {t1:.4} | {t2:.4} | {:.2} |", t1 / t2);
+    }
     Ok(())
 }
