@@ -344,6 +344,7 @@ fn threaded_element_loop_matches_serial() {
     for scene in [base, par] {
         let model = Model::new(&scene).unwrap();
         let mut asm = Assembly::new(&model).expect("assembly");
+        assert_eq!(asm.threads_for(model.elements.len()), scene.threads, "400 elements: the threads run");
         let mut x = model.reference_state();
         for (i, &g) in model.free.iter().enumerate() {
             x[g] += 1e-3 * (i as f64 * 0.3).sin();

@@ -326,3 +326,50 @@ fn state_restore_with_jacobian_reuse() {
     println!("jacobian reuse: restored in the same instance {:.2e} m, in a fresh one {:.2e} m", d(&a, &b), d(&a, &c));
     assert!(d(&a, &b) < 1e-9 && d(&a, &c) < 1e-9);
 }
+
+/// An instance of the Iso plate refined to `n` x `n` elements (the scene written into its
+/// resources).
+fn refined_iso(n: usize, tag: &str) -> (Instance, Log) {
+    let dir = resources(ISO, tag);
+    let path = dir.join("iso_plate.json");
+    let mut scene: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    scene["mesh"]["plate"]["nx"] = n.into();
+    scene["mesh"]["plate"]["ny"] = n.into();
+    std::fs::write(&path, scene.to_string()).unwrap();
+    let log: Log = Arc::default();
+    let l = log.clone();
+    let sink = Sink::Rust(Box::new(move |s, c, m| l.lock().unwrap().push((s, c.to_string(), m.to_string()))));
+    (Instance::new(Logger::new(sink, tag, false), &dir, None, None).unwrap(), log)
+}
+
+#[test]
+fn threads_parameter_sets_the_element_loop_and_refuses_out_of_range() {
+    let mut runs = Vec::new();
+    for threads in [1, 2] {
+        let (mut i, log) = refined_iso(24, &format!("threads-{threads}"));
+        let t = vr(&i, "threads");
+        assert_eq!(i.table().vars[t as usize].start, Some(1.0), "start: the scene's value");
+        for bad in [0, 65, -3] {
+            assert_eq!(i.set_integer(&[t], &[bad]), fmi2Error, "threads = {bad}");
+            let msg = last(&log);
+            assert!(msg.contains("threads") && msg.contains(&bad.to_string()), "{msg}");
+            assert_eq!(i.reset(), fmi2OK);
+        }
+        assert_eq!(i.set_integer(&[t], &[threads]), fmi2OK);
+        init(&mut i);
+        let mut got = [0];
+        assert_eq!(i.get_integer(&[t], &mut got), fmi2OK);
+        assert_eq!(got[0], threads);
+        assert_eq!(i.simulation().unwrap().model.threads, threads as usize);
+        assert_eq!(i.set_integer(&[t], &[1]), fmi2Error, "fixed: refused after initialization");
+        i.reset();
+        assert_eq!(i.set_integer(&[t], &[threads]), fmi2OK);
+        init(&mut i);
+        let z = vr(&i, "tip.z");
+        runs.push(steps(&mut i, 0, 5, 1e-3, z));
+    }
+    // the two element loops sum the element contributions in a different order: round-off
+    for (a, b) in runs[0].iter().zip(&runs[1]) {
+        assert!((a - b).abs() <= 1e-12 * a.abs(), "{a} vs {b}");
+    }
+}

@@ -454,6 +454,14 @@ impl Adapter {
                         var.name, var.vr
                     )));
                 }
+                if let Some(max) = var.max.filter(|_| var.ty == VarType::Integer) {
+                    if !(1.0..=f64::from(max)).contains(&v) {
+                        return Err(Error(format!(
+                            "{func}: value {v} for {} (vr {}) refused: it must be 1 to {max}",
+                            var.name, var.vr
+                        )));
+                    }
+                }
                 if var.ty == VarType::Integer && v < 1.0 {
                     return Err(Discard(format!("{func}: value {v} for {} rejected: it must be >= 1", var.name)));
                 }

@@ -95,6 +95,9 @@ pub struct Variable {
     pub start: Option<f64>,
     /// Unit name (declared in `UNITS`), None for dimensionless.
     pub unit: Option<&'static str>,
+    /// Largest value of an Integer (all are >= 1); None: no bound. A value above it, or below
+    /// 1, is refused with an error.
+    pub max: Option<i32>,
     pub description: String,
     pub role: Role,
 }
@@ -220,6 +223,7 @@ struct Candidate {
     start: f64,
     ty: VarType,
     unit: Option<&'static str>,
+    max: Option<i32>,
     variability: Variability,
     description: String,
 }
@@ -231,6 +235,7 @@ fn real(name: String, ptr: String, start: f64, unit: Option<&'static str>, descr
         start,
         ty: VarType::Real,
         unit,
+        max: None,
         variability: Variability::Fixed,
         description,
     }
@@ -243,6 +248,7 @@ fn integer(name: String, ptr: String, start: usize, description: String) -> Cand
         start: start as f64,
         ty: VarType::Integer,
         unit: None,
+        max: None,
         variability: Variability::Fixed,
         description,
     }
@@ -285,8 +291,18 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
         start: scene.memory_limit.unwrap_or(0.0),
         ty: VarType::Real,
         unit: None,
+        max: None,
         variability: Variability::Fixed,
         description: "most memory the model may use, MiB (0: the memory available to the process)".into(),
+    });
+    c.push(Candidate {
+        max: Some(crate::assembly::MAX_THREADS as i32),
+        ..integer(
+            "threads".into(),
+            "/threads".into(),
+            scene.threads,
+            "threads for the element loop (used on meshes large enough to pay, docs/scene.md)".into(),
+        )
     });
     c
 }
@@ -353,6 +369,7 @@ fn global_params(c: &mut Vec<Candidate>, scene: &Scene) {
         start: 1.0,
         ty: VarType::Real,
         unit: None,
+        max: None,
         variability: Variability::Tunable,
         description: "factor on the scene's own loads (not gravity, not the inputs); tunable".into(),
     });
@@ -572,6 +589,7 @@ fn real_var(
         variability: Variability::Continuous,
         start,
         unit,
+        max: None,
         description,
         role,
     }
@@ -616,6 +634,7 @@ impl Table {
                 variability: c.variability,
                 start: Some(c.start),
                 unit: c.unit,
+                max: c.max,
                 description: c.description,
                 role,
             })?;

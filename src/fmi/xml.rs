@@ -254,7 +254,7 @@ fn scalar_variable(x: &mut Xml, v: &Variable) {
     close(x, "ScalarVariable");
 }
 
-/// `<Real .../>` or `<Integer .../>` of a variable: unit, start, and the minimum of integers.
+/// `<Real .../>` or `<Integer .../>` of a variable: unit, start, and the bounds of integers.
 #[cfg(feature = "internals")]
 fn type_element(x: &mut Xml, v: &Variable) {
     let mut a = Vec::new();
@@ -274,6 +274,9 @@ fn type_element(x: &mut Xml, v: &Variable) {
         VarType::Real => empty(x, "Real", &a),
         VarType::Integer => {
             a.push(("min", "1".into()));
+            if let Some(m) = v.max {
+                a.push(("max", m.to_string()));
+            }
             empty(x, "Integer", &a);
         }
     }
@@ -344,6 +347,9 @@ fn variable3(x: &mut Xml, v: &Variable) {
     }
     if v.ty == VarType::Integer {
         a.push(("min", "1".into()));
+        if let Some(m) = v.max {
+            a.push(("max", m.to_string()));
+        }
     }
     if let Some(s) = v.start {
         a.push((
