@@ -74,8 +74,9 @@ pub struct Scene {
     /// measured error and cost, and the mesh and step-size guidance that goes with each).
     #[serde(default)]
     pub fidelity: Option<Fidelity>,
-    /// Threads for the element loop (1..=64; used on meshes of 256+ elements). An FMU stays on
-    /// one thread unless the scene asks for more; threads never outlive an evaluation.
+    /// Threads for the element loop (1..=64; each gets 128 elements at least, so a mesh of
+    /// fewer than 256 runs on one). An FMU stays on one thread unless the scene or its
+    /// `threads` parameter asks for more; threads never outlive an evaluation.
     #[serde(default = "one_usize")]
     pub threads: usize,
     /// What an FMU built from this scene exposes (parameters, inputs).
