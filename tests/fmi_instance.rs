@@ -350,10 +350,10 @@ fn threads_parameter_sets_the_element_loop_and_refuses_out_of_range() {
         let t = vr(&i, "threads");
         assert_eq!(i.table().vars[t as usize].start, Some(1.0), "start: the scene's value");
         for bad in [0, 65, -3] {
-            assert_eq!(i.set_integer(&[t], &[bad]), fmi2Error, "threads = {bad}");
+            // rejected as other out-of-range integers are: the instance stays usable
+            assert_eq!(i.set_integer(&[t], &[bad]), fmi2Discard, "threads = {bad}");
             let msg = last(&log);
             assert!(msg.contains("threads") && msg.contains(&bad.to_string()), "{msg}");
-            assert_eq!(i.reset(), fmi2OK);
         }
         assert_eq!(i.set_integer(&[t], &[threads]), fmi2OK);
         init(&mut i);

@@ -456,8 +456,8 @@ impl Adapter {
                 }
                 if let Some(max) = var.max.filter(|_| var.ty == VarType::Integer) {
                     if !(1.0..=f64::from(max)).contains(&v) {
-                        return Err(Error(format!(
-                            "{func}: value {v} for {} (vr {}) refused: it must be 1 to {max}",
+                        return Err(Discard(format!(
+                            "{func}: value {v} for {} (vr {}) rejected: it must be 1 to {max}",
                             var.name, var.vr
                         )));
                     }
