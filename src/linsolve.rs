@@ -770,6 +770,14 @@ mod tests {
         }
     }
 
+    /// A sparse solver with GMRES asked for, having factorized `v`.
+    fn krylov_solver(cp: &[usize], ri: &[usize], v: &[f64]) -> LinearSolver {
+        let mut s = LinearSolver::with_method(cp.len() - 1, cp, ri, Method::Supernodal).unwrap();
+        s.unsymmetric = Unsymmetric::Krylov;
+        s.factorize(v, false).unwrap();
+        s
+    }
+
     /// GMRES on the symmetric part's Cholesky factor solves a mildly unsymmetric system to
     /// its relative tolerance in a few iterations; a strongly unsymmetric one whose symmetric
     /// part is indefinite goes to LU at the factorization, and one where GMRES runs out of
@@ -780,9 +788,7 @@ mod tests {
         let b: Vec<f64> = (0..n).map(|i| (i as f64).cos() + 0.5).collect();
         let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let (cp, ri, v) = matrix(n, 0.0, 0.05);
-        let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
-        s.unsymmetric = Unsymmetric::Krylov;
-        s.factorize(&v, false).unwrap();
+        let mut s = krylov_solver(&cp, &ri, &v);
         let mut x = b.clone();
         s.solve(&mut x).unwrap();
         let res = residual(n, &cp, &ri, &v, &x, &b);
@@ -790,15 +796,11 @@ mod tests {
         assert!(s.stats.krylov_iterations <= 10 && s.stats.lu == 0, "{:?}", s.stats);
         // the symmetric part indefinite: LU at once
         let (_, _, v) = matrix(n, -16.5, 0.3);
-        let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
-        s.unsymmetric = Unsymmetric::Krylov;
-        s.factorize(&v, false).unwrap();
+        let s = krylov_solver(&cp, &ri, &v);
         assert!(s.stats.lu == 1 && s.stats.llt_failures == 1, "{:?}", s.stats);
         // a skew part that dwarfs the symmetric one: GMRES gives up, LU solves
         let (_, _, v) = matrix(n, 0.0, 40.0);
-        let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
-        s.unsymmetric = Unsymmetric::Krylov;
-        s.factorize(&v, false).unwrap();
+        let mut s = krylov_solver(&cp, &ri, &v);
         let mut x = b.clone();
         s.solve(&mut x).unwrap();
         let res = residual(n, &cp, &ri, &v, &x, &b);

@@ -76,8 +76,8 @@ impl Mesh {
         q
     }
 
-    /// Largest bounding-box extent (m): the length scale of the mesh.
-    pub fn extent(&self) -> f64 {
+    /// The reference bounding box of the nodes: lowest and highest coordinates (m).
+    pub fn bounding_box(&self) -> ([f64; 3], [f64; 3]) {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for p in &self.positions {
@@ -86,6 +86,12 @@ impl Mesh {
                 hi[d] = hi[d].max(p[d]);
             }
         }
+        (lo, hi)
+    }
+
+    /// Largest bounding-box extent (m): the length scale of the mesh.
+    pub fn extent(&self) -> f64 {
+        let (lo, hi) = self.bounding_box();
         (0..3).map(|d| hi[d] - lo[d]).fold(0.0, f64::max)
     }
 }

@@ -211,17 +211,19 @@ fn laminated_roof_passes_its_limit_point_to_the_end() {
     check_roof("snapping_roof_laminate.json", &[], &p, (1.0, 2.0, 3.0));
 }
 
+/// Displacement control of the roof's free centre to a deflection of 30 in 60 equal steps.
+const CENTRE_TO_30: [&str; 4] = [
+    "analysis.static.control=displacement",
+    r#"analysis.static.displacement={"output": "centre.w", "target": 30.0}"#,
+    "analysis.static.load_steps=60",
+    "analysis.static.arc_length.max_ratio=1",
+];
+
 /// Displacement control drives the roof's centre deflection to 30 and passes the limit
 /// point and the minimum: the same landmarks as arc length.
 #[test]
 fn displacement_control_follows_the_roof_through_its_limit_point() {
-    let sets = [
-        "analysis.static.control=displacement",
-        r#"analysis.static.displacement={"output": "centre.w", "target": 30.0}"#,
-        "analysis.static.load_steps=60",
-        "analysis.static.arc_length.max_ratio=1",
-    ];
-    let (rows, sim) = path("snapping_roof.json", &sets);
+    let (rows, sim) = path("snapping_roof.json", &CENTRE_TO_30);
     let (arc_rows, _) = path("snapping_roof.json", &[]);
     let (lim, min, end) = landmarks(&rows, 29.374);
     let (alim, amin, aend) = landmarks(&arc_rows, 29.374);
@@ -241,13 +243,7 @@ fn displacement_control_follows_the_roof_through_its_limit_point() {
 /// centre finds for it, through the limit point and the minimum.
 #[test]
 fn a_driven_support_carries_the_load_of_displacement_control() {
-    let free = [
-        "analysis.static.control=displacement",
-        r#"analysis.static.displacement={"output": "centre.w", "target": 30.0}"#,
-        "analysis.static.load_steps=60",
-        "analysis.static.arc_length.max_ratio=1",
-    ];
-    let (rows, _) = path("snapping_roof.json", &free);
+    let (rows, _) = path("snapping_roof.json", &CENTRE_TO_30);
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(root().join("fmu/scenes/snapping_roof.json")).unwrap()).unwrap();
     v["loads"] = serde_json::json!([]);

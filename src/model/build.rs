@@ -71,14 +71,7 @@ fn resolve_set(
 
 /// The diagonal of the reference bounding box of the nodes (m); 1 m for a single point.
 fn model_size(mesh: &Mesh) -> f64 {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in &mesh.positions {
-        for d in 0..3 {
-            lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(p[d]);
-        }
-    }
+    let (lo, hi) = mesh.bounding_box();
     let size = norm(&sub(&hi, &lo));
     if size.is_finite() && size > 0.0 {
         size

@@ -171,21 +171,42 @@ pub fn peak_memory_mib() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
+/// The clamped plate's static system at the reference state, assembled and factorized once
+/// (the symbolic analysis done): what the iteration benchmarks time again.
+struct PlateSystem {
+    model: Model,
+    asm: Assembly,
+    lin: LinearSolver,
+    /// Coordinates, velocities (zero), internal force, EAS parameters.
+    x: Vec<f64>,
+    v: Vec<f64>,
+    f: Vec<f64>,
+    eas: Vec<[f64; 5]>,
+}
+
+impl PlateSystem {
+    fn new(n: usize, threads: usize) -> PlateSystem {
+        let model = Model::new(&square_plate(n, threads)).expect("model");
+        let mut asm = Assembly::new(&model).expect("assembly");
+        let mut lin =
+            LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto).expect("linear solver");
+        let x = model.reference_state();
+        let v = vec![0.0; x.len()];
+        let mut f = vec![0.0; x.len()];
+        let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
+        asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+        lin.factorize(&asm.vals, true).expect("factorization");
+        PlateSystem { model, asm, lin, x, v, f, eas }
+    }
+}
+
 /// One Newton iteration of the square plate split into parts (s of thread CPU time; element
 /// evaluation in wall time when `threads` > 1; median of `repeats`):
 /// (unknowns, element evaluation + assembly, numeric factorization, solve, set-up, peak MiB).
 pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64, f64, f64, f64, f64) {
     let t_setup = Instant::now();
-    let model = Model::new(&square_plate(n, threads)).expect("model");
-    let mut asm = Assembly::new(&model).expect("assembly");
-    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto).expect("linear solver");
-    let x = model.reference_state();
-    let v = vec![0.0; x.len()];
-    let mut f = vec![0.0; x.len()];
-    let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
-    // first factorization includes the symbolic analysis: count it as set-up
-    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
-    lin.factorize(&asm.vals, true).expect("factorization");
+    // the first factorization includes the symbolic analysis: counted as set-up
+    let PlateSystem { model, mut asm, mut lin, x, v, mut f, mut eas } = PlateSystem::new(n, threads);
     let setup = t_setup.elapsed().as_secs_f64();
     let (mut te, mut tf, mut ts) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeats {
@@ -374,15 +395,7 @@ pub fn threads_timing(n: usize, repeats: usize) -> (usize, f64, f64) {
 /// plate of `n` x `n` elements with the element loop on 1 and on 2 threads (the library's
 /// threshold applies), alternating, wall time: (unknowns, median seconds on 1 thread, on 2).
 pub fn iteration_threads(n: usize, repeats: usize) -> (usize, f64, f64) {
-    let model = Model::new(&square_plate(n, 2)).expect("model");
-    let mut asm = Assembly::new(&model).expect("assembly");
-    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto).expect("linear solver");
-    let x = model.reference_state();
-    let v = vec![0.0; x.len()];
-    let mut f = vec![0.0; x.len()];
-    let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
-    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
-    lin.factorize(&asm.vals, true).expect("factorization");
+    let PlateSystem { model, mut asm, mut lin, x, v, mut f, mut eas } = PlateSystem::new(n, 2);
     let mut times = [Vec::new(), Vec::new()];
     for r in 0..repeats {
         for k in [r % 2, 1 - r % 2] {
