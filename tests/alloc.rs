@@ -1,5 +1,7 @@
 //! The time-stepping hot loop does not allocate: a counting global allocator around steps of
-//! the bundled scenes after warm-up (Cholesky path: Iso plate; with the default Jacobian reuse).
+//! the bundled scenes after warm-up (Cholesky path: Iso plate; with the default Jacobian reuse;
+//! the exact tangent by GMRES; not the exact tangent by LU, whose numeric factorization in faer
+//! allocates).
 
 use ancf_shell::{Scene, Simulation};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -73,6 +75,10 @@ fn stepping_allocates_nothing() {
     );
     eprintln!("allocations in 50 error-controlled Iso advances: {n}");
     assert_eq!(n, 0);
+    // the exact (unsymmetric, damped) tangent by GMRES on the symmetric part's Cholesky factor
+    let n =
+        count_steps("iso_plate.json", &["analysis.dynamic.integrator.tangent=exact", "unsymmetric_solver=krylov"], 50);
+    eprintln!("allocations in 50 Iso steps, exact tangent by GMRES: {n}");
     assert_eq!(n, 0);
     let n = count_steps("ort_cylinder.json", &[], 20);
     eprintln!("allocations in 20 Ort cylinder steps: {n}");
