@@ -21,12 +21,25 @@ fn resources(scene: &str, tag: &str) -> PathBuf {
 type Log = Arc<Mutex<Vec<(fmi2Status, String, String)>>>;
 
 fn instance(scene: &str, tag: &str) -> (Instance, Log) {
+    open(&resources(scene, tag), tag)
+}
+
+/// The resources of a bundled scene with `edit` applied to its JSON.
+fn edited_resources(scene: &str, tag: &str, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
+    let dir = resources(scene, tag);
+    let path = dir.join(Path::new(scene).file_name().unwrap());
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    edit(&mut v);
+    std::fs::write(&path, v.to_string()).unwrap();
+    dir
+}
+
+/// An instance on the resources in `dir`, logging into the returned list.
+fn open(dir: &Path, tag: &str) -> (Instance, Log) {
     let log: Log = Arc::default();
     let l = log.clone();
     let sink = Sink::Rust(Box::new(move |s, c, m| l.lock().unwrap().push((s, c.to_string(), m.to_string()))));
-    let dir = resources(scene, tag);
-    let inst = Instance::new(Logger::new(sink, tag, false), &dir, None, None).unwrap();
-    (inst, log)
+    (Instance::new(Logger::new(sink, tag, false), dir, None, None).unwrap(), log)
 }
 
 fn last(log: &Log) -> String {
@@ -300,17 +313,10 @@ fn static_scene_solves_again_when_load_scale_changes() {
 /// Newton tolerance, not to the bit. This measures it.
 #[test]
 fn state_restore_with_jacobian_reuse() {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fmi-reuse").join("resources");
-    std::fs::create_dir_all(&dir).unwrap();
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes/ort_cylinder.json")).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["analysis"]["dynamic"]["integrator"]["jacobian"] = serde_json::json!("reuse");
-    std::fs::write(dir.join("ort_cylinder.json"), serde_json::to_string(&v).unwrap()).unwrap();
-    let mk = || {
-        Instance::new(Logger::new(Sink::C { logger: None, env: std::ptr::null_mut() }, "r", false), &dir, None, None)
-            .unwrap()
-    };
+    let dir = edited_resources("fmu/scenes/ort_cylinder.json", "reuse", |v| {
+        v["analysis"]["dynamic"]["integrator"]["jacobian"] = serde_json::json!("reuse");
+    });
+    let mk = || open(&dir, "r").0;
     let mut i = mk();
     init(&mut i);
     let z = vr(&i, "tip.z");
@@ -332,19 +338,13 @@ fn state_restore_with_jacobian_reuse() {
 /// after a restore, in the same instance and through bytes in a fresh one.
 #[test]
 fn error_controlled_steps_restore_exactly() {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fmi-error-control").join("resources");
-    std::fs::create_dir_all(&dir).unwrap();
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(ISO)).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["analysis"]["dynamic"]["dt"] = serde_json::json!(0.02);
-    v["analysis"]["dynamic"]["integrator"] = serde_json::json!({
-        "jacobian": "once_per_step", "reltol": 1e-6, "error_tolerance": 1e-3
+    let dir = edited_resources(ISO, "error-control", |v| {
+        v["analysis"]["dynamic"]["dt"] = serde_json::json!(0.02);
+        v["analysis"]["dynamic"]["integrator"] = serde_json::json!({
+            "jacobian": "once_per_step", "reltol": 1e-6, "error_tolerance": 1e-3
+        });
     });
-    std::fs::write(dir.join("iso_plate.json"), serde_json::to_string(&v).unwrap()).unwrap();
-    let mk = || {
-        Instance::new(Logger::new(Sink::C { logger: None, env: std::ptr::null_mut() }, "e", false), &dir, None, None)
-            .unwrap()
-    };
+    let mk = || open(&dir, "e").0;
     let mut i = mk();
     init(&mut i);
     let z = vr(&i, "tip.z");
@@ -366,16 +366,11 @@ fn error_controlled_steps_restore_exactly() {
 /// An instance of the Iso plate refined to `n` x `n` elements (the scene written into its
 /// resources).
 fn refined_iso(n: usize, tag: &str) -> (Instance, Log) {
-    let dir = resources(ISO, tag);
-    let path = dir.join("iso_plate.json");
-    let mut scene: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    scene["mesh"]["plate"]["nx"] = n.into();
-    scene["mesh"]["plate"]["ny"] = n.into();
-    std::fs::write(&path, scene.to_string()).unwrap();
-    let log: Log = Arc::default();
-    let l = log.clone();
-    let sink = Sink::Rust(Box::new(move |s, c, m| l.lock().unwrap().push((s, c.to_string(), m.to_string()))));
-    (Instance::new(Logger::new(sink, tag, false), &dir, None, None).unwrap(), log)
+    let dir = edited_resources(ISO, tag, |v| {
+        v["mesh"]["plate"]["nx"] = n.into();
+        v["mesh"]["plate"]["ny"] = n.into();
+    });
+    open(&dir, tag)
 }
 
 #[test]
