@@ -30,16 +30,25 @@ pub struct Workspace {
     stress0: Vec<[f64; 6]>,
     /// Current derivatives r_xi, r_eta, r_zeta of each point (matrix-free force path).
     r: Vec<[V3; 3]>,
+    /// The tangent as `X^T Y`: the stacked B rows of the points and the layers' EAS
+    /// coupling rows (`xs`), and their material products (`ys`).
+    xs: Vec<[f64; 24]>,
+    ys: Vec<[f64; 24]>,
     /// Compute the strain energy (only when an output needs it).
     pub want_energy: bool,
 }
 
 impl Workspace {
+    /// Scratch for elements of up to `max_points` quadrature points (and so at most as many
+    /// layers: 6 rows per point and 5 per layer at most).
     pub fn new(max_points: usize) -> Self {
+        let rows = 11 * max_points;
         Workspace {
             eps: vec![[0.0; 6]; max_points],
             stress0: vec![[0.0; 6]; max_points],
             r: vec![[[0.0; 3]; 3]; max_points],
+            xs: vec![[0.0; 24]; rows],
+            ys: vec![[0.0; 24]; rows],
             want_energy: true,
         }
     }
@@ -102,40 +111,58 @@ impl AnsRows {
     }
 }
 
-/// Parametric B-matrix (6 x 24) of a nodal field at point `pt`: row c holds d eps_c / d q
-/// evaluated with the field's derivatives `r` at the point and its ANS rows `ans` (compatible
-/// transverse rows when `None`).
+/// Rows 0-2 (in-plane) of the parametric B-matrix of a nodal field at point `pt`: row c holds
+/// d eps_c / d q evaluated with the field's derivatives `r` at the point.
 #[inline(always)]
-fn b_matrix(pt: &PointRef, r: &[V3; 3], ans: Option<&AnsRows>, b: &mut [[f64; 24]; 6]) {
-    let s = &pt.s;
-    for j in 0..8 {
-        for d in 0..3 {
-            let col = 3 * j + d;
-            b[0][col] = s[0][j] * r[0][d];
-            b[1][col] = s[1][j] * r[1][d];
-            b[2][col] = s[0][j] * r[1][d] + s[1][j] * r[0][d];
-        }
+fn b_in_plane(pt: &PointRef, r: &[V3; 3], b: &mut [[f64; 24]; 3]) {
+    let (s0, s1) = (per_node(&pt.s[0]), per_node(&pt.s[1]));
+    let (r0, r1) = (per_component(&r[0]), per_component(&r[1]));
+    for col in 0..24 {
+        b[0][col] = s0[col] * r0[col];
+        b[1][col] = s1[col] * r1[col];
+        b[2][col] = s0[col] * r1[col] + s1[col] * r0[col];
     }
+}
+
+/// `x` spread over the 24 element columns (`x[j]` at columns `3j..3j + 3`), so that the
+/// column loops vectorize.
+#[inline(always)]
+fn per_node(x: &[f64; 8]) -> [f64; 24] {
+    std::array::from_fn(|col| x[col / 3])
+}
+
+/// `v` repeated for the 8 nodal vectors (`v[d]` at columns `3j + d`).
+#[inline(always)]
+fn per_component(v: &V3) -> [f64; 24] {
+    std::array::from_fn(|col| v[col % 3])
+}
+
+/// Rows 3-5 (thickness and transverse shear) of the parametric B-matrix: from the field's ANS
+/// rows `ans` (the same at every point of one in-plane position), or the compatible rows from
+/// the derivatives `r` when `None`.
+#[inline(always)]
+fn b_transverse(pt: &PointRef, r: &[V3; 3], ans: Option<&AnsRows>, b: &mut [[f64; 24]; 3]) {
     if let Some(ar) = ans {
         let (sv, w) = (&pt.sv, &pt.aw);
         for k in 0..4 {
             for d in 0..3 {
-                b[3][6 * k + d] = 0.0;
-                b[3][6 * k + 3 + d] = sv[k] * ar.t[k][d];
+                b[0][6 * k + d] = 0.0;
+                b[0][6 * k + 3 + d] = sv[k] * ar.t[k][d];
             }
         }
         let e = &ar.e;
         for col in 0..24 {
-            b[4][col] = w[0] * e[0][col] + w[1] * e[1][col];
-            b[5][col] = w[2] * e[2][col] + w[3] * e[3][col];
+            b[1][col] = w[0] * e[0][col] + w[1] * e[1][col];
+            b[2][col] = w[2] * e[2][col] + w[3] * e[3][col];
         }
     } else {
+        let s = &pt.s;
         for j in 0..8 {
             for d in 0..3 {
                 let col = 3 * j + d;
-                b[3][col] = s[2][j] * r[2][d];
-                b[4][col] = s[0][j] * r[2][d] + s[2][j] * r[0][d];
-                b[5][col] = s[1][j] * r[2][d] + s[2][j] * r[1][d];
+                b[0][col] = s[2][j] * r[2][d];
+                b[1][col] = s[0][j] * r[2][d] + s[2][j] * r[0][d];
+                b[2][col] = s[1][j] * r[2][d] + s[2][j] * r[1][d];
             }
         }
     }
@@ -268,46 +295,56 @@ fn madd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-/// `h[i][j] += sum_a x[a][i] y[a][j]` for all 24x24 entries (`x`, `y` are N x 24).
+/// `h[i0 + r][j0 + c] += sum_k x[k][i0 + r] y[k][j0 + c]` on one `R x C` tile, accumulated in
+/// registers over all rows `k` and added to `h` once.
 #[inline(always)]
-fn add_xt_y<const F: bool, const N: usize>(h: &mut [[f64; 24]; 24], x: &[[f64; 24]; N], y: &[[f64; 24]; N]) {
-    for i in 0..24 {
-        let xi: [f64; N] = std::array::from_fn(|a| x[a][i]);
-        let hi = &mut h[i];
-        for j in 0..24 {
-            let mut v = hi[j];
-            for a in 0..N {
-                v = madd::<F>(xi[a], y[a][j], v);
+fn gemm_tile<const F: bool, const R: usize, const C: usize>(
+    h: &mut [[f64; 24]; 24],
+    x: &[[f64; 24]],
+    y: &[[f64; 24]],
+    i0: usize,
+    j0: usize,
+) {
+    assert!(i0 + R <= 24 && j0 + C <= 24);
+    let mut acc = [[0.0; C]; R];
+    for (xk, yk) in x.iter().zip(y) {
+        for r in 0..R {
+            let xv = xk[i0 + r];
+            for c in 0..C {
+                acc[r][c] = madd::<F>(xv, yk[j0 + c], acc[r][c]);
             }
-            hi[j] = v;
+        }
+    }
+    for r in 0..R {
+        for c in 0..C {
+            h[i0 + r][j0 + c] += acc[r][c];
         }
     }
 }
 
-/// As `add_xt_y` for a symmetric result: only the `W`-column chunks (the vector width, 4 or 8)
-/// that hold entries on or above the diagonal (`j >= W floor(i/W)`); `mirror_upper` completes
-/// the matrix once per element.
+/// `h += x^T y` over the rows of `x` and `y` (each K x 24), in 4-row tiles of up to two vector
+/// widths `W` with AVX2 (8 accumulators, so none spill from the 16 registers) and three with
+/// AVX-512 (12 of 32). `UPPER`: only the `W`-column chunks that hold entries on or above the
+/// diagonal (a symmetric result; `mirror_upper` completes it once per element).
 #[inline(always)]
-fn add_xt_y_upper<const F: bool, const W: usize, const N: usize>(
+fn add_xt_y<const F: bool, const W: usize, const UPPER: bool>(
     h: &mut [[f64; 24]; 24],
-    x: &[[f64; 24]; N],
-    y: &[[f64; 24]; N],
+    x: &[[f64; 24]],
+    y: &[[f64; 24]],
 ) {
-    // row blocks of W: the chunk range of each block is a compile-time constant once unrolled
-    for ib in 0..24 / W {
-        for i in W * ib..W * (ib + 1) {
-            let xi: [f64; N] = std::array::from_fn(|a| x[a][i]);
-            let hi = &mut h[i];
-            for c in ib..24 / W {
-                for l in 0..W {
-                    let j = W * c + l;
-                    let mut v = hi[j];
-                    for a in 0..N {
-                        v = madd::<F>(xi[a], y[a][j], v);
-                    }
-                    hi[j] = v;
-                }
+    for ib in 0..6 {
+        let i0 = 4 * ib;
+        let mut j0 = if UPPER { i0 / W * W } else { 0 };
+        while j0 < 24 {
+            let width = (24 - j0).min(if W == 4 { 8 } else { 3 * W });
+            match width {
+                24 => gemm_tile::<F, 4, 24>(h, x, y, i0, j0),
+                16 => gemm_tile::<F, 4, 16>(h, x, y, i0, j0),
+                12 => gemm_tile::<F, 4, 12>(h, x, y, i0, j0),
+                8 => gemm_tile::<F, 4, 8>(h, x, y, i0, j0),
+                _ => gemm_tile::<F, 4, 4>(h, x, y, i0, j0),
             }
+            j0 += width;
         }
     }
 }
@@ -322,30 +359,75 @@ fn mirror_upper(h: &mut [[f64; 24]; 24]) {
     }
 }
 
-/// `out = w c b` for a 6x6 `c` and a 6x24 `b`.
+/// Three rows of the stacked X from row `k`, to read.
 #[inline(always)]
-fn c_times_b<const F: bool>(c: &[[f64; 6]; 6], b: &[[f64; 24]; 6], w: f64, out: &mut [[f64; 24]; 6]) {
+fn rows3_ref(m: &[[f64; 24]], k: usize) -> &[[f64; 24]; 3] {
+    m[k..].first_chunk::<3>().expect("workspace sized for the element's rows")
+}
+
+/// Rows `i..i + 3` and `t..t + 3` of the stacked Y, which do not overlap.
+#[inline(always)]
+fn two_rows3(m: &mut [[f64; 24]], i: usize, t: usize) -> (&mut [[f64; 24]; 3], &mut [[f64; 24]; 3]) {
+    debug_assert!(t + 3 <= i || i + 3 <= t);
+    let (lo, hi) = m.split_at_mut(i.max(t));
+    let (a, b) = (rows3(lo, i.min(t)), rows3(hi, 0));
+    if i < t {
+        (a, b)
+    } else {
+        (b, a)
+    }
+}
+
+/// Three rows of the stacked X or Y from row `k`.
+#[inline(always)]
+fn rows3(m: &mut [[f64; 24]], k: usize) -> &mut [[f64; 24]; 3] {
+    m[k..].first_chunk_mut::<3>().expect("workspace sized for the element's rows")
+}
+
+/// `w c b` for a 6x6 `c` and the 6x24 `b` given as its in-plane rows `bi` and transverse
+/// rows `bt`: rows 0-2 written to `oi`, rows 3-5 written to `ot`, or added to it with `add`.
+#[inline(always)]
+fn c_times_b<const F: bool>(
+    c: &[[f64; 6]; 6],
+    (bi, bt): (&[[f64; 24]; 3], &[[f64; 24]; 3]),
+    w: f64,
+    oi: &mut [[f64; 24]; 3],
+    ot: &mut [[f64; 24]; 3],
+    add: bool,
+) {
     for a in 0..6 {
         let ca: [f64; 6] = std::array::from_fn(|k| c[a][k] * w);
+        let out = if a < 3 { &mut oi[a] } else { &mut ot[a - 3] };
         for j in 0..24 {
-            let mut v = ca[0] * b[0][j];
-            for k in 1..6 {
-                v = madd::<F>(ca[k], b[k][j], v);
+            let mut v = if add && a >= 3 { out[j] } else { 0.0 };
+            for k in 0..3 {
+                v = madd::<F>(ca[k], bi[k][j], v);
             }
-            out[a][j] = v;
+            for k in 0..3 {
+                v = madd::<F>(ca[k + 3], bt[k][j], v);
+            }
+            out[j] = v;
         }
     }
 }
 
-/// `g[k][j] += w sum_a cg[a][k] b[a][j]` (5x24).
+/// `g[k][j] += w sum_a cg[a][k] b[a][j]` (5x24), `b` as its in-plane and transverse rows.
 #[inline(always)]
-fn add_cgt_b<const F: bool>(g: &mut [[f64; 24]; 5], cg: &[[f64; 5]; 6], b: &[[f64; 24]; 6], w: f64) {
+fn add_cgt_b<const F: bool>(
+    g: &mut [[f64; 24]; 5],
+    cg: &[[f64; 5]; 6],
+    (bi, bt): (&[[f64; 24]; 3], &[[f64; 24]; 3]),
+    w: f64,
+) {
     for k in 0..5 {
         let ck: [f64; 6] = std::array::from_fn(|a| cg[a][k] * w);
         for j in 0..24 {
             let mut v = g[k][j];
-            for a in 0..6 {
-                v = madd::<F>(ck[a], b[a][j], v);
+            for a in 0..3 {
+                v = madd::<F>(ck[a], bi[a][j], v);
+            }
+            for a in 0..3 {
+                v = madd::<F>(ck[a + 3], bt[a][j], v);
             }
             g[k][j] = v;
         }
@@ -374,18 +456,20 @@ fn kinv_times<const F: bool>(kinv: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -
 #[inline(always)]
 fn compatible_force(f: &mut [f64; 24], pt: &PointRef, sw: &[f64; 6], r: &[V3; 3], ans: bool) {
     let s = &pt.s;
-    for j in 0..8 {
-        let (ax, ae, az) = (s[0][j], s[1][j], s[2][j]);
-        let mut cx = sw[0] * ax + sw[2] * ae;
-        let mut ce = sw[1] * ae + sw[2] * ax;
-        let mut cz = 0.0;
-        if !ans {
-            cx += sw[4] * az;
-            ce += sw[5] * az;
-            cz = sw[3] * az + sw[4] * ax + sw[5] * ae;
+    let cx: [f64; 8] =
+        std::array::from_fn(|j| sw[0] * s[0][j] + sw[2] * s[1][j] + if ans { 0.0 } else { sw[4] * s[2][j] });
+    let ce: [f64; 8] =
+        std::array::from_fn(|j| sw[1] * s[1][j] + sw[2] * s[0][j] + if ans { 0.0 } else { sw[5] * s[2][j] });
+    let (cx, ce, rx, re) = (per_node(&cx), per_node(&ce), per_component(&r[0]), per_component(&r[1]));
+    if ans {
+        for col in 0..24 {
+            f[col] += cx[col] * rx[col] + ce[col] * re[col];
         }
-        for d in 0..3 {
-            f[3 * j + d] += cx * r[0][d] + ce * r[1][d] + cz * r[2][d];
+    } else {
+        let cz: [f64; 8] = std::array::from_fn(|j| sw[3] * s[2][j] + sw[4] * s[0][j] + sw[5] * s[1][j]);
+        let (cz, rz) = (per_node(&cz), per_component(&r[2]));
+        for col in 0..24 {
+            f[col] += cx[col] * rx[col] + ce[col] * re[col] + cz[col] * rz[col];
         }
     }
 }
@@ -579,8 +663,11 @@ impl ElementData {
     }
 }
 
+/// The kernel, generic over fused multiply-adds `F` and the vector width `W` of the tangent's
+/// tiles (4: AVX2, 8: AVX-512); every combination is correct on every CPU (slower without the
+/// hardware), which the element tests use to check the copies against each other.
 #[inline(always)]
-fn evaluate_impl<const F: bool, const W: usize>(
+pub(super) fn evaluate_impl<const F: bool, const W: usize>(
     er: &ElementRef,
     req: &EvalRequest,
     ws: &mut Workspace,
@@ -603,7 +690,13 @@ fn evaluate_impl<const F: bool, const W: usize>(
             *row = [0.0; 24];
         }
     }
-    if ws.eps.len() < er.points.len() {
+    let (npl, nip) = (er.points_per_layer, er.points_in_plane.max(1));
+    // Rows of X and Y: with ANS the transverse rows are the same at every point of one in-plane
+    // position (of every layer), so they are stored once per position (rows 0..nt) and their Y
+    // rows summed; then each point's in-plane rows (all six without ANS) and 5 EAS rows per layer.
+    let (nt, per_point) = if ans { (3 * nip, 3) } else { (0, 6) };
+    let rows_needed = nt + er.layers * (per_point * npl + 5);
+    if ws.eps.len() < er.points.len() || ws.xs.len() < rows_needed {
         let we = ws.want_energy;
         *ws = Workspace::new(er.points.len());
         ws.want_energy = we;
@@ -611,10 +704,10 @@ fn evaluate_impl<const F: bool, const W: usize>(
     let want_energy = ws.want_energy;
     let mut geo = Geometric::default();
     let mut ansf = AnsResultants::default();
-    let mut b = [[0.0; 24]; 6];
-    let mut bbar = [[0.0; 24]; 6];
-    let mut cb = [[0.0; 24]; 6];
-    let npl = er.points_per_layer;
+    if want_h {
+        ws.ys[..nt].fill([0.0; 24]);
+    }
+    let mut row = nt;
     for l in 0..er.layers {
         let pts = &er.points[l * npl..(l + 1) * npl];
         let kinv = &er.eas_inv[l];
@@ -646,27 +739,35 @@ fn evaluate_impl<const F: bool, const W: usize>(
                 }
             }
             if want_h {
-                b_matrix(pt, &r, rows_q.as_ref(), &mut b);
+                // the rows of B(q): in-plane at `row`, transverse at `tk`
+                let tk = if ans { 3 * (ip % nip) } else { row + 3 };
+                b_in_plane(pt, &r, rows3(&mut ws.xs, row));
+                if !ans || gi < nip {
+                    b_transverse(pt, &r, rows_q.as_ref(), rows3(&mut ws.xs, tk));
+                }
+                let bq = (rows3_ref(&ws.xs, row), rows3_ref(&ws.xs, tk));
+                let (yi, yt) = two_rows3(&mut ws.ys, row, tk);
                 if sym {
-                    // H += B^T (w fsym C) B, upper chunks
-                    c_times_b::<F>(&pt.c_par, &b, w * fsym, &mut cb);
-                    add_xt_y_upper::<F, W, _>(&mut out.h, &b, &cb);
+                    // Y = w fsym C B
+                    c_times_b::<F>(&pt.c_par, bq, w * fsym, yi, yt, ans);
                     if eas {
-                        add_cgt_b::<F>(&mut g1, &pt.cg_par, &b, w);
+                        add_cgt_b::<F>(&mut g1, &pt.cg_par, bq, w);
                     }
                 } else {
-                    // H += B(q)^T (w C) B(qbar): the symmetric part and d(damping stress)/dq
-                    // through B(q) qd in one product
+                    // Y = w C B(qbar): the symmetric part and d(damping stress)/dq through
+                    // B(q) qd in one product
                     let rbar: [V3; 3] =
                         std::array::from_fn(|m| std::array::from_fn(|d| fsym * r[m][d] + kd * rd[m][d]));
-                    b_matrix(pt, &rbar, rows_bar.as_ref(), &mut bbar);
-                    c_times_b::<F>(&pt.c_par, &bbar, w, &mut cb);
-                    add_xt_y::<F, _>(&mut out.h, &b, &cb);
+                    let (mut bi, mut bt) = ([[0.0; 24]; 3], [[0.0; 24]; 3]);
+                    b_in_plane(pt, &rbar, &mut bi);
+                    b_transverse(pt, &rbar, rows_bar.as_ref(), &mut bt);
+                    c_times_b::<F>(&pt.c_par, (&bi, &bt), w, yi, yt, ans);
                     if eas {
-                        add_cgt_b::<F>(&mut g1, &pt.cg_par, &b, w);
-                        add_cgt_b::<F>(&mut gbar, &pt.cg_par, &bbar, w);
+                        add_cgt_b::<F>(&mut g1, &pt.cg_par, bq, w);
+                        add_cgt_b::<F>(&mut gbar, &pt.cg_par, (&bi, &bt), w);
                     }
                 }
+                row += per_point;
             }
             ws.eps[gi] = eps;
             ws.stress0[gi] = s0;
@@ -678,14 +779,11 @@ fn evaluate_impl<const F: bool, const W: usize>(
                 al[a] = -(0..5).map(|b| kinv[a][b] * h0[b]).sum::<f64>();
             }
             if want_h {
-                // H -= G1^T kaa^-1 Gbar, Gbar = fsym G1 undamped (symmetric)
-                if sym {
-                    let x = kinv_times::<F>(kinv, &g1, -fsym);
-                    add_xt_y_upper::<F, W, _>(&mut out.h, &g1, &x);
-                } else {
-                    let x = kinv_times::<F>(kinv, &gbar, -1.0);
-                    add_xt_y::<F, _>(&mut out.h, &g1, &x);
-                }
+                // the condensation -G1^T kaa^-1 Gbar (Gbar = fsym G1 undamped) as 5 more rows
+                let x = if sym { kinv_times::<F>(kinv, &g1, -fsym) } else { kinv_times::<F>(kinv, &gbar, -1.0) };
+                ws.xs[row..row + 5].copy_from_slice(&g1);
+                ws.ys[row..row + 5].copy_from_slice(&x);
+                row += 5;
             }
         }
         if l < alpha.len() {
@@ -734,6 +832,13 @@ fn evaluate_impl<const F: bool, const W: usize>(
         ansf.add_force(&mut out.f, rq);
     }
     if want_h {
+        // H += X^T Y over all rows (upper chunks when symmetric)
+        let (x, y) = (&ws.xs[..row], &ws.ys[..row]);
+        if sym {
+            add_xt_y::<F, W, true>(&mut out.h, x, y);
+        } else {
+            add_xt_y::<F, W, false>(&mut out.h, x, y);
+        }
         geo.finish(&mut out.h, er, ans);
         if sym {
             // exactly symmetric: the upper triangle is the one computed in full

@@ -64,6 +64,9 @@ pub struct ElementRef {
     pub points: Vec<PointRef>,
     /// Number of points per layer.
     pub points_per_layer: usize,
+    /// Number of in-plane points (`in_plane^2`); a layer's points are ordered thickness
+    /// position first, so point `i` lies at in-plane position `i % points_in_plane`.
+    pub points_in_plane: usize,
     /// Number of layers (each has its own 5 EAS parameters).
     pub layers: usize,
     /// Kelvin-Voigt coefficient (s).
@@ -498,6 +501,7 @@ impl ElementRef {
         Ok(ElementRef {
             thickness: c,
             points_per_layer: npl,
+            points_in_plane: gp.len() * gp.len(),
             layers: section.layers.len(),
             points,
             damping: section.damping,

@@ -213,3 +213,50 @@ fn tangent_symmetric_undamped_and_linear_in_weights() {
         }
     }
 }
+
+/// One copy of the kernel, as `evaluate` calls it.
+type KernelCopy =
+    fn(&ElementRef, &EvalRequest, &mut Workspace, &mut [[f64; 5]], &mut ElementOutput) -> Result<(), KernelError>;
+
+/// The portable, AVX2 and AVX-512 copies of the kernel (different tilings of the tangent,
+/// fused or separate multiply-adds) agree to rounding, damped and undamped, 1 and 2 layers;
+/// each copy is run here whatever the CPU has.
+#[test]
+fn kernel_copies_agree() {
+    use super::kernel::evaluate_impl;
+    let q0 = curved_element();
+    let (q, qd) = (deformed(&q0), velocity());
+    for damping in [0.0, 0.05] {
+        for section in [
+            two_layer_section(damping),
+            Section { layers: vec![two_layer_section(damping).layers[0].clone()], damping },
+        ] {
+            let er = ElementRef::new(&q0, &section, Quadrature::default(), Remedies::default()).unwrap();
+            let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true };
+            let run = |f: KernelCopy| {
+                let (mut ws, mut alpha, mut out) =
+                    (Workspace::new(er.points.len()), vec![[0.0; 5]; er.layers], ElementOutput::default());
+                f(&er, &req, &mut ws, &mut alpha, &mut out).unwrap();
+                out
+            };
+            let portable = run(evaluate_impl::<false, 4>);
+            let scale = portable.h.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for other in [run(evaluate_impl::<true, 4>), run(evaluate_impl::<true, 8>)] {
+                let dh = portable
+                    .h
+                    .iter()
+                    .flatten()
+                    .zip(other.h.iter().flatten())
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    dh <= 1e-12 * scale,
+                    "tangent copies differ by {dh:e} of {scale:e} (damping {damping}, {} layers)",
+                    er.layers
+                );
+                for (a, b) in portable.f.iter().zip(&other.f) {
+                    assert!((a - b).abs() <= 1e-12 * portable.f.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+                }
+            }
+        }
+    }
+}

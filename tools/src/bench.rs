@@ -68,6 +68,8 @@ fn element(layers: usize, damping: f64) -> (ElementRef, [V3; 8], [V3; 8]) {
 pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) -> ((f64, f64, f64), (f64, f64, f64)) {
     let (er, q, qd) = element(layers, damping);
     let mut ws = Workspace::new(er.points.len());
+    // as in a run: the strain energy only when an output asks for it
+    ws.want_energy = false;
     let mut alpha = vec![[0.0; 5]; layers];
     let mut out = Box::<ElementOutput>::default();
     let mut run = |want_h: bool| {

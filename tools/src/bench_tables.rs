@@ -15,7 +15,7 @@ pub fn cli(args: &[String]) -> Result<(), String> {
     let what = args.first().map(String::as_str).unwrap_or("kernels");
     println!("cpu: {}", cpu_name());
     match what {
-        "kernels" => kernels(),
+        "kernels" => kernels(args),
         "strip" => strip(),
         "scaling" => scaling(args),
         "linear" => linear(args),
@@ -33,12 +33,16 @@ pub fn cli(args: &[String]) -> Result<(), String> {
 }
 
 /// The element kernel: force and force + tangent per element call.
-pub fn kernels() -> Result<(), String> {
+/// `args[1]`, `args[2]`: calls per repeat (default 20,000) and timed repeats (default 7); one
+/// untimed warm-up repeat first (small counts for instruction counts under callgrind).
+pub fn kernels(args: &[String]) -> Result<(), String> {
+    let calls = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(20000);
+    let repeats = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(7);
     println!("| layers | damping | force (us/element) | force + tangent (us/element) |");
     println!("|---|---|---|---|");
     for layers in [1, 2] {
         for damping in [0.0, 0.05] {
-            let (f, k) = kernel_timing(layers, damping, 20000, 7);
+            let (f, k) = kernel_timing(layers, damping, calls, repeats);
             println!(
                 "| {layers} | {damping} | {:.2} (min {:.2}, max {:.2}) | {:.2} (min {:.2}, max {:.2}) |",
                 f.0, f.1, f.2, k.0, k.1, k.2
