@@ -12,9 +12,10 @@ const SKIP: u32 = u32::MAX;
 
 /// Fewest elements each thread of the element loop gets: a mesh of fewer than twice this many
 /// elements is evaluated on one thread. Measured (BENCHMARKS.md, "Threads for the element
-/// loop"): below it, starting a thread and summing its force and matrix buffers cost more than
-/// its share of the elements saves.
-pub const MIN_ELEMENTS_PER_THREAD: usize = 128;
+/// loop", 2026-12-21): with the second core free, two threads paid from about 64 elements
+/// (1.29x at 8x8, 1.57x at 10x10); below that, starting a thread and summing its force and
+/// matrix buffers cost more than its share of the elements saves.
+pub const MIN_ELEMENTS_PER_THREAD: usize = 64;
 
 /// Most threads of the element loop (the scene's `threads` range).
 pub const MAX_THREADS: usize = 64;

@@ -263,7 +263,51 @@ pub struct LinearSolver {
     krylov_backoff: usize,
     /// The pattern is not structurally symmetric: GMRES is not used.
     krylov_unusable: bool,
+    /// Threads of the numeric Cholesky factorization (1: sequential), and their pool, built on
+    /// the first parallel factorization.
+    threads: usize,
+    pool: Option<JoinedPool>,
+    /// What the Cholesky workspace was sized for (`None`: not yet).
+    mem_par: Option<Par>,
 }
+
+/// A thread pool whose threads are joined when it is dropped, so that none runs on after its
+/// owner is gone (an FMU may be unloaded right after the instance is freed).
+struct JoinedPool {
+    pool: Option<rayon::ThreadPool>,
+    handles: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl JoinedPool {
+    /// `threads` threads, or None when they cannot be started.
+    fn new(threads: usize) -> Option<JoinedPool> {
+        let mut handles = Vec::new();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .spawn_handler(|worker| {
+                handles.push(std::thread::Builder::new().spawn(move || worker.run())?);
+                Ok(())
+            })
+            .build()
+            .ok();
+        let joined = JoinedPool { pool, handles };
+        joined.pool.is_some().then_some(joined)
+    }
+}
+
+impl Drop for JoinedPool {
+    fn drop(&mut self) {
+        // dropping the pool tells its threads to stop; they end once idle
+        drop(self.pool.take());
+        for h in self.handles.drain(..) {
+            let _ = h.join();
+        }
+    }
+}
+
+/// The smallest system whose Cholesky factorization runs on more than one thread: below it
+/// the supernodes are too small to share (BENCHMARKS.md, "Threads").
+pub const PARALLEL_MIN_UNKNOWNS: usize = 10_000;
 
 impl LinearSolver {
     /// A solver for `n` x `n` matrices on the CSC pattern (`col_ptr`, `row_idx`; both
@@ -289,7 +333,70 @@ impl LinearSolver {
             krylov_skip: 0,
             krylov_backoff: 1,
             krylov_unusable: false,
+            threads: 1,
+            pool: None,
+            mem_par: None,
         })
+    }
+
+    /// Factorizes symmetric systems of at least [`PARALLEL_MIN_UNKNOWNS`] unknowns on
+    /// `threads` threads (faer's parallel supernodal Cholesky on a pool of this solver's own).
+    pub fn set_threads(&mut self, threads: usize) {
+        let threads = threads.max(1);
+        if threads != self.threads {
+            self.threads = threads;
+            self.pool = None;
+        }
+    }
+
+    /// How the Cholesky factorization runs: on the solver's threads for large systems.
+    fn cholesky_par(&self) -> Par {
+        if self.threads > 1 && self.n >= PARALLEL_MIN_UNKNOWNS {
+            Par::rayon(self.threads)
+        } else {
+            Par::Seq
+        }
+    }
+
+    /// The thread pool of a parallel factorization, built on first use; None when the
+    /// factorization is sequential or the pool cannot be built (it then runs sequentially).
+    fn cholesky_pool(&mut self) -> Option<&rayon::ThreadPool> {
+        if self.cholesky_par() == Par::Seq {
+            return None;
+        }
+        if self.pool.is_none() {
+            self.pool = JoinedPool::new(self.threads);
+        }
+        self.pool.as_ref().and_then(|p| p.pool.as_ref())
+    }
+
+    /// The numeric Cholesky factorization of the matrix with values `vals` (on the solver's
+    /// pattern) into the kept factor, on the solver's threads for large systems; false when the
+    /// matrix is not positive definite.
+    fn llt_numeric(&mut self, vals: &[f64]) -> bool {
+        let par = if self.cholesky_pool().is_some() { self.cholesky_par() } else { Par::Seq };
+        let a = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
+            vals,
+        );
+        let sym = self.chol.as_ref().expect("analysed by cholesky_buffers");
+        let (l_vals, mem) = (&mut self.l_vals, &mut self.mem);
+        let mut run = move || {
+            sym.factorize_numeric_llt::<f64>(
+                l_vals,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                par,
+                MemStack::new(mem),
+                Default::default(),
+            )
+            .is_ok()
+        };
+        match (self.pool.as_ref().and_then(|p| p.pool.as_ref()), par) {
+            (Some(pool), Par::Rayon(_)) => pool.install(run),
+            _ => run(),
+        }
     }
 
     /// Whether unsymmetric matrices will be solved by GMRES (a sparse method and
@@ -313,9 +420,10 @@ impl LinearSolver {
             return Ok(FactorSizes { values: dense, scratch: 64 * n * 8, symbolic: 2 * n * 8, lu: 0 });
         }
         let dim = self.n;
+        let par = self.cholesky_par();
         let sym = self.cholesky_symbolic()?;
         let values = sym.len_val() as u64;
-        let scratch = Self::llt_scratch(sym).unaligned_bytes_required() as u64;
+        let scratch = Self::llt_scratch(sym, par).unaligned_bytes_required() as u64;
         let structure = match sym.raw() {
             faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Supernodal(s) => {
                 2 * s.row_idx().len() + 4 * s.n_supernodes() + 2 * dim
@@ -326,12 +434,13 @@ impl LinearSolver {
         Ok(FactorSizes { values, scratch, symbolic: 8 * structure, lu })
     }
 
-    /// The workspace of the numeric Cholesky factorization and of a solve.
-    fn llt_scratch(sym: &SymbolicCholesky<usize>) -> StackReq {
-        let par = Par::Seq;
+    /// The workspace of the numeric Cholesky factorization (sequential and by `par`) and of a
+    /// solve.
+    fn llt_scratch(sym: &SymbolicCholesky<usize>, par: Par) -> StackReq {
         StackReq::any_of(&[
+            sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
-            sym.solve_in_place_scratch::<f64>(1, par),
+            sym.solve_in_place_scratch::<f64>(1, Par::Seq),
         ])
     }
 
@@ -351,13 +460,17 @@ impl LinearSolver {
 
     /// The Cholesky factor's values and the workspace, allocated on first use.
     fn cholesky_buffers(&mut self) -> Result<(), LinearError> {
+        let par = self.cholesky_par();
         let (len, req) = {
             let sym = self.cholesky_symbolic()?;
-            (sym.len_val(), Self::llt_scratch(sym))
+            (sym.len_val(), Self::llt_scratch(sym, par))
         };
         if self.l_vals.len() != len {
             self.l_vals = try_vec(len, 0.0, "Cholesky factor")?;
+        }
+        if self.mem_par != Some(par) {
             self.ensure_mem(req)?;
+            self.mem_par = Some(par);
         }
         Ok(())
     }
@@ -485,25 +598,9 @@ impl LinearSolver {
         if self.method == Method::Dense {
             return self.factorize_dense(vals, symmetric);
         }
-        let par = Par::Seq;
         if symmetric {
             self.cholesky_buffers()?;
-            let a = SparseColMatRef::new(
-                SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
-                vals,
-            );
-            let sym = self.chol.as_ref().unwrap();
-            let ok = sym
-                .factorize_numeric_llt::<f64>(
-                    &mut self.l_vals,
-                    a,
-                    Side::Lower,
-                    LltRegularization::default(),
-                    par,
-                    MemStack::new(&mut self.mem),
-                    Default::default(),
-                )
-                .is_ok();
+            let ok = self.llt_numeric(vals);
             if self.record_llt(ok, Factored::Llt) {
                 return Ok(());
             }
@@ -536,24 +633,10 @@ impl LinearSolver {
         for (i, s) in k.sym_vals.iter_mut().enumerate() {
             *s = 0.5 * (vals[i] + vals[k.transpose[i]]);
         }
-        let a = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
-            &k.sym_vals[..],
-        );
-        let ok = self
-            .chol
-            .as_ref()
-            .expect("analysed by cholesky_buffers")
-            .factorize_numeric_llt::<f64>(
-                &mut self.l_vals,
-                a,
-                Side::Lower,
-                LltRegularization::default(),
-                Par::Seq,
-                MemStack::new(&mut self.mem),
-                Default::default(),
-            )
-            .is_ok();
+        // the factorization borrows the solver: the Krylov data are set aside meanwhile
+        let k = self.krylov.take().expect("created above");
+        let ok = self.llt_numeric(&k.sym_vals);
+        self.krylov = Some(k);
         Ok(self.record_llt(ok, Factored::Krylov))
     }
 
@@ -768,6 +851,35 @@ mod tests {
             let mut x = vec![1.0; 20];
             assert!(s.factorize(&v, true).is_err() || s.solve(&mut x).is_err(), "{m:?}");
         }
+    }
+
+    /// On two threads the Cholesky factorization of a large system (and the one GMRES is
+    /// preconditioned with) gives the one-thread solution; small systems stay sequential.
+    #[test]
+    fn parallel_cholesky_agrees_with_sequential() {
+        let n = PARALLEL_MIN_UNKNOWNS;
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 1.0).collect();
+        for (skew, symmetric) in [(0.0, true), (0.02, false)] {
+            let (cp, ri, v) = matrix(n, 0.0, skew);
+            let solve = |threads: usize| {
+                let mut s = LinearSolver::with_method(n, &cp, &ri, Method::Supernodal).unwrap();
+                s.unsymmetric = Unsymmetric::Krylov;
+                s.set_threads(threads);
+                assert_eq!(s.cholesky_par() == Par::Seq, threads == 1);
+                s.factorize(&v, symmetric).unwrap();
+                let mut x = b.clone();
+                s.solve(&mut x).unwrap();
+                assert!(residual(n, &cp, &ri, &v, &x, &b) < 1e-9);
+                x
+            };
+            let (x1, x2) = (solve(1), solve(2));
+            let dx = x1.iter().zip(&x2).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(dx < 1e-12, "skew {skew}: one and two threads differ by {dx:e}");
+        }
+        let (cp, ri, _) = matrix(n - 1, 0.0, 0.0);
+        let mut s = LinearSolver::with_method(n - 1, &cp, &ri, Method::Supernodal).unwrap();
+        s.set_threads(2);
+        assert_eq!(s.cholesky_par(), Par::Seq);
     }
 
     /// A sparse solver with GMRES asked for, having factorized `v`.

@@ -61,6 +61,7 @@ impl Simulation {
         let asm = Assembly::new(&model)?;
         let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, method)?;
         lin.unsymmetric = model.unsymmetric;
+        lin.set_threads(model.threads);
         let memory = Simulation::check_memory(&model, &asm, &mut lin)?;
         let newton = Newton::new(lin, asm.n);
         let mut state = State::initial(&model)?;

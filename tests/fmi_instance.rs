@@ -404,3 +404,23 @@ fn threads_parameter_sets_the_element_loop_and_refuses_out_of_range() {
         assert!((a - b).abs() <= 1e-12 * a.abs(), "{a} vs {b}");
     }
 }
+
+/// On a model of more than 10,000 unknowns `threads` also runs the Cholesky factorization on
+/// the instance's pool: the steps agree with one thread's to round-off, and freeing the
+/// instance joins the pool's threads.
+#[test]
+fn threads_parameter_runs_the_factorization_of_large_models_in_parallel() {
+    let mut runs = Vec::new();
+    for threads in [1, 2] {
+        let (mut i, _log) = refined_iso(42, &format!("threads-factor-{threads}"));
+        let t = vr(&i, "threads");
+        assert_eq!(i.set_integer(&[t], &[threads]), fmi2OK);
+        init(&mut i);
+        assert!(i.simulation().unwrap().model.free.len() >= ancf_shell::linsolve::PARALLEL_MIN_UNKNOWNS);
+        let z = vr(&i, "tip.z");
+        runs.push(steps(&mut i, 0, 3, 1e-3, z));
+    }
+    for (a, b) in runs[0].iter().zip(&runs[1]) {
+        assert!((a - b).abs() <= 1e-10 * a.abs(), "{a} vs {b}");
+    }
+}

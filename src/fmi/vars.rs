@@ -301,7 +301,8 @@ fn candidates(scene: &Scene) -> Vec<Candidate> {
             "threads".into(),
             "/threads".into(),
             scene.threads,
-            "threads for the element loop (used on meshes large enough to pay, docs/scene.md)".into(),
+            "threads for the element loop and the factorization (used on models large enough to pay, docs/scene.md)"
+                .into(),
         )
     });
     c

@@ -74,9 +74,11 @@ pub struct Scene {
     /// measured error and cost, and the mesh and step-size guidance that goes with each).
     #[serde(default)]
     pub fidelity: Option<Fidelity>,
-    /// Threads for the element loop (1..=64; each gets 128 elements at least, so a mesh of
-    /// fewer than 256 runs on one). An FMU stays on one thread unless the scene or its
-    /// `threads` parameter asks for more; threads never outlive an evaluation.
+    /// Threads for the element loop (1..=64; each gets 64 elements at least, so a mesh of
+    /// fewer than 128 runs on one) and for the Cholesky factorization of systems of 10,000
+    /// unknowns and more. An FMU stays on one thread unless the scene or its `threads`
+    /// parameter asks for more; the element threads never outlive an evaluation, the
+    /// factorization's are joined when the simulation is dropped.
     #[serde(default = "one_usize")]
     pub threads: usize,
     /// How unsymmetric Newton matrices (damping, follower loads) are solved: `krylov` (GMRES

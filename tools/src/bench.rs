@@ -402,6 +402,7 @@ pub fn iteration_threads(n: usize, repeats: usize) -> (usize, f64, f64) {
     for r in 0..repeats {
         for k in [r % 2, 1 - r % 2] {
             asm.threads = k + 1;
+            lin.set_threads(k + 1);
             let mut one = || {
                 asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
                 lin.factorize(&asm.vals, true).expect("factorization");
