@@ -334,9 +334,13 @@ def dyn_configs():
         c.append(("chrono", n, 1e-3, 1e-4, "once_per_step", {}))
     c.append(("hht", 8, 5e-3, 1e-4, "once_per_step", {}))
     c.append(("hht", 8, 1e-2, 1e-2, "once_per_step", {}))
+    # error-controlled steps: dt is the first and the largest step
+    for tol in EC_TOLERANCES:
+        c.append(("hht", 4, 2e-2, 1e-6, "reuse", {"error_tolerance": tol}))
     return c
 
 
+EC_TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
 REF16 = ("hht", 16, 1e-3, 1e-6, "reuse", {})
 REF4T = ("hht", 4, 2.5e-4, 1e-8, "once_per_step", {})
 
@@ -645,7 +649,8 @@ def fig_pareto_dynamic(rows):
     ga, gt, gb = {}, {}, {}
     for r in rows:
         if r["n"] == 4:
-            k = f"{r['family']}, {r['jac']}" + (", a0 consistent" if r["extra"] else "")
+            k = f"{r['family']}, {r['jac']}" + (", a0 consistent" if "initial_acceleration" in r["extra"] else "") \
+                + (", error-controlled" if "error_tolerance" in r["extra"] else "")
             ga.setdefault(k, []).append((r["wall"], r["e_gold"], r))
             gt.setdefault(k, []).append((r["wall"], r["e_time"], r))
         gb.setdefault(f"{r['n']}x{r['n']}, {r['family']}", []).append((r["wall"], r["e_ref"], r))
@@ -1072,11 +1077,19 @@ def findings(ctx):
     mesh = {r["n"]: r for r in drows if r["family"] == "hht" and r["dt"] == 1e-3 and r["jac"] == "reuse"
             and r["reltol"] == 1e-4 and not r["extra"]}
     if all(n in mesh for n in (2, 4, 8)):
-        h4 = [r for r in drows if r["family"] == "hht" and r["n"] == 4 and r["e_time"] is not None]
+        h4 = [r for r in drows if r["family"] == "hht" and r["n"] == 4 and r["e_time"] is not None
+              and "error_tolerance" not in r["extra"]]
         out.append(f"**Dynamic error is mesh error:** against the 16x16 reference, 2x2 / 4x4 / 8x8 are "
                    f"{pct(mesh[2]['e_ref'])} / {pct(mesh[4]['e_ref'])} / {pct(mesh[8]['e_ref'])} off, while with the "
                    f"default HHT no dt (up to 20 ms), reltol or Jacobian mode of the sweep moves the 4x4 result by more "
                    f"than {pct(max(r['e_time'] for r in h4))}. The time step is not what limits accuracy here.")
+    ec = [r for r in drows if "error_tolerance" in r["extra"] and r["res"]["ok"] and r["e_time"] is not None]
+    if ec:
+        out.append("**Error-controlled steps** (4x4, default HHT, exact tangent, reltol 1e-6, dt 20 ms as the first "
+                   "and largest step): error against the time-converged 4x4 per `error_tolerance`: " + ", ".join(
+                       f"{r['extra']['error_tolerance']:.0e} → {pct(r['e_time'])} ({r['e_time'] / r['extra']['error_tolerance']:.2f}x, "
+                       f"{r['res']['steps']} steps, {sec(r['wall'])})" for r in ec)
+                   + f". The {OUT_DT * 1e3:g} ms rows cap the step at the loose tolerances.")
     modes = []
     for dt in (1e-3, 5e-3, 1e-2):
         ws = {j: find(drows, family="hht", n=4, dt=dt, reltol=1e-4, jac=j, extra={})
