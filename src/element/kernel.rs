@@ -13,12 +13,18 @@
 //!   operator, `B(qd)` the derivative of the strain rate with respect to q), so the damped
 //!   tangent `ck df/dq + cd df/dqd` needs one product per point, `B(q)^T C B(qbar)` with
 //!   `qbar = (ck + cd ad) q + ck ad qd`, instead of two.
-//! - Undamped, that product and the EAS condensation `G1^T K^-1 G1` are symmetric: only the
-//!   4-column chunks on and above the diagonal are accumulated and mirrored once per element.
+//! - All points' products and the EAS condensations `-G1^T K^-1 Gbar` of the layers are one
+//!   product `X^T Y` per element (X: the B rows and `G1`; Y: `w C B` and `-K^-1 Gbar`), in
+//!   register tiles, so each tangent entry is loaded and stored once per element.
+//! - Undamped, the result is symmetric: only the vector-width column chunks on and above the
+//!   diagonal are accumulated, and mirrored once per element.
 //! - The ANS rows of B at every point combine 8 per-element vectors (4 corner thickness vectors,
 //!   4 shear-sampling rows); they are built once per element (`AnsRows`) and each point only
-//!   weighs them. The shape values and ANS weights of each point are stored in `PointRef`, and
-//!   the ANS strain samples are computed once per element (`AnsSamples`).
+//!   weighs them by its in-plane position. The points of one in-plane position (all thickness
+//!   points, all layers) therefore share these three rows of X: they are stored once and their
+//!   Y rows summed, an exact regrouping that makes each extra ply cheaper than the first. The
+//!   shape values and ANS weights of each point are stored in `PointRef`, and the ANS strain
+//!   samples are computed once per element (`AnsSamples`).
 
 use super::reference::{combine, strain, AnsSamples, ElementRef, Frames, PointRef};
 use crate::math::*;
