@@ -59,7 +59,7 @@ INT = "analysis.dynamic.integrator"
 # running the CLI
 # ---------------------------------------------------------------------------------------------
 
-RE_STEPS = re.compile(r"^steps\s+(\d+) \((\d+) cut-backs\)", re.M)
+RE_STEPS = re.compile(r"^steps\s+(\d+) \((\d+) cut-backs[,)]", re.M)
 RE_NEWTON = re.compile(r"^newton\s+(\d+) iterations \(([\d.]+) per step\), (\d+) factorizations", re.M)
 RE_WALL = re.compile(r"^wall time\s+([\d.]+) s", re.M)
 
