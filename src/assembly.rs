@@ -487,13 +487,15 @@ impl Assembly {
                     let (mine, tail) = std::mem::take(&mut rest_eas).split_at_mut((hi.max(lo) - lo) * nl);
                     rest_eas = tail;
                     let job = &job;
-                    handles.push(sc.spawn(move || {
+                    let worker = std::thread::Builder::new().name(crate::WORKER_THREAD_NAME.into());
+                    let spawned = worker.spawn_scoped(sc, move || {
                         buf.f.fill(0.0);
                         if want_h {
                             buf.vals.fill(0.0);
                         }
                         job.run(lo..hi.max(lo), mine, &mut buf.ws, &mut buf.out, &mut buf.f, &mut buf.vals)
-                    }));
+                    });
+                    handles.push(spawned.expect("the element loop starts its threads"));
                 }
                 let mine = job.run(0..per.min(nel), first_eas, &mut self.ws, &mut self.out, f, &mut self.vals);
                 let mut all = vec![mine];

@@ -102,6 +102,10 @@ pub mod run;
 pub mod scene;
 mod simulation;
 
+/// The name of every thread the library starts (element-loop and factorization workers): the
+/// FMI panic hook keeps their panics off stderr too (they reach the FMI call that joins them).
+pub(crate) const WORKER_THREAD_NAME: &str = "ancf-shell worker";
+
 pub use linsolve::LinearStats;
 pub use memory::{AllocError, Estimate, Limit, LimitSource, MemoryError};
 pub use model::ModelError;

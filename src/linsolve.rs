@@ -285,7 +285,8 @@ impl JoinedPool {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .spawn_handler(|worker| {
-                handles.push(std::thread::Builder::new().spawn(move || worker.run())?);
+                let thread = std::thread::Builder::new().name(crate::WORKER_THREAD_NAME.into());
+                handles.push(thread.spawn(move || worker.run())?);
                 Ok(())
             })
             .build()

@@ -39,6 +39,11 @@ static PREVIOUS_HOOK: std::sync::OnceLock<Hook> = std::sync::OnceLock::new();
 
 fn hook(info: &std::panic::PanicHookInfo<'_>) {
     if DEPTH.with(|d| d.get()) == 0 {
+        if std::thread::current().name() == Some(crate::WORKER_THREAD_NAME) {
+            // one of the library's own threads: its panic reaches the FMI call that joins it
+            // (and is reported there); nothing is printed
+            return;
+        }
         // not inside an FMI call (the library is linked into a Rust program): as before
         if let Some(h) = PREVIOUS_HOOK.get() {
             h(info);
