@@ -397,8 +397,9 @@ def study_dynamic(R):
         p = math.log2(pick[4] / pick[8] - 1)
         e16 = pick[8] / (2 ** p - 1)
         rich = dict(p=p, E16=e16, E8=pick[8] + e16, E4=pick[4] + e16, E32=e16 / 2 ** p)
-    # the step controller's success count restarts at every output row: with rows every step (the
-    # default output_interval = dt) a step that was cut back never grows again
+    # a step that was cut back must grow again across output rows: rows every step (the default
+    # output_interval = dt) against rows every OUT_DT (the step controller once forgot its count
+    # of good steps at every row)
     cfg = ("hht", 4, 2e-3, 1e-4, "once_per_step", {})
     every_row = {k: v for k, v in dyn(cfg[0], *cfg[2:5]).items() if k != "analysis.dynamic.output_interval"}
     rows_dt = R.run(ISO_DYN, {**plate_mesh(4), **every_row}, label="dyn-rows")
@@ -1059,7 +1060,14 @@ def findings(ctx):
                    f"against {hi['res']['steps']} steps ({hi['res']['cutbacks']} cut-backs, {sec(hi['wall'])}) with "
                    "1e-4: poorly converged steps make the following ones fail.")
     a, b = dinfo["rows_dt"], dinfo["rows_40"]
-    if a["ok"] and b["ok"]:
+    if a["ok"] and b["ok"] and a["steps"] <= 1.2 * b["steps"]:
+        out.append(f"**Step controller across output rows:** a step that Newton cut back grows again across "
+                   f"output rows and FMU communication steps (an earlier fault this study found; regression test "
+                   f"`cut_back_step_regrows_across_advance_calls`): 4x4, default HHT, dt 2 ms, 1 s takes "
+                   f"{a['steps']} steps ({a['cutbacks']} cut-backs, {sec(a['wall'])}) with a row every step and "
+                   f"{b['steps']} steps ({b['cutbacks']} cut-backs, {sec(b['wall'])}) with rows every "
+                   f"{OUT_DT * 1e3:g} ms.")
+    elif a["ok"] and b["ok"]:
         out.append(f"**Solver issue found (step controller):** the count of good steps that lets a cut-back step "
                    f"grow again restarts at every output row (`successes` is local to `advance()` in "
                    f"`src/integrate/hht.rs` at the time). With the default `output_interval` = dt, one cut-back therefore halves "
