@@ -714,6 +714,8 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
         ws.ys[..nt].fill([0.0; 24]);
     }
     let mut row = nt;
+    // the rows of B(qbar) at one point (damped tangent), overwritten at every point
+    let mut bbar = ([[0.0; 24]; 3], [[0.0; 24]; 3]);
     for l in 0..er.layers {
         let pts = &er.points[l * npl..(l + 1) * npl];
         let kinv = &er.eas_inv[l];
@@ -764,13 +766,14 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
                     // B(q) qd in one product
                     let rbar: [V3; 3] =
                         std::array::from_fn(|m| std::array::from_fn(|d| fsym * r[m][d] + kd * rd[m][d]));
-                    let (mut bi, mut bt) = ([[0.0; 24]; 3], [[0.0; 24]; 3]);
-                    b_in_plane(pt, &rbar, &mut bi);
-                    b_transverse(pt, &rbar, rows_bar.as_ref(), &mut bt);
-                    c_times_b::<F>(&pt.c_par, (&bi, &bt), w, yi, yt, ans);
+                    let (bi, bt) = &mut bbar;
+                    b_in_plane(pt, &rbar, bi);
+                    b_transverse(pt, &rbar, rows_bar.as_ref(), bt);
+                    let bbar_rows = (&*bi, &*bt);
+                    c_times_b::<F>(&pt.c_par, bbar_rows, w, yi, yt, ans);
                     if eas {
                         add_cgt_b::<F>(&mut g1, &pt.cg_par, bq, w);
-                        add_cgt_b::<F>(&mut gbar, &pt.cg_par, (&bi, &bt), w);
+                        add_cgt_b::<F>(&mut gbar, &pt.cg_par, bbar_rows, w);
                     }
                 }
                 row += per_point;
