@@ -13,8 +13,8 @@ const SKIP: u32 = u32::MAX;
 /// Fewest elements each thread of the element loop gets: a mesh of fewer than twice this many
 /// elements is evaluated on one thread. Measured (BENCHMARKS.md, "Threads for the element
 /// loop", 2026-12-21): with the second core free, two threads paid from about 64 elements
-/// (1.29x at 8x8, 1.57x at 10x10); below that, starting a thread and summing its force and
-/// matrix buffers cost more than its share of the elements saves.
+/// (1.29x at 8x8, 1.57x at 10x10); below that, starting a thread, and the chunk borders'
+/// elements that run on one thread, cost more than its share of the elements saves.
 pub const MIN_ELEMENTS_PER_THREAD: usize = 64;
 
 /// Most threads of the element loop (the scene's `threads` range).
@@ -45,15 +45,98 @@ pub struct LoadPoint<'a> {
 struct ThreadBuffers {
     ws: Workspace,
     out: Box<ElementOutput>,
-    f: Vec<f64>,
-    vals: Vec<f64>,
 }
 
 impl ThreadBuffers {
-    fn new(max_points: usize, want_energy: bool, ndof: usize, nnz: usize) -> Self {
+    fn new(max_points: usize, want_energy: bool) -> Self {
         let mut ws = Workspace::new(max_points);
         ws.want_energy = want_energy;
-        ThreadBuffers { ws, out: Box::default(), f: vec![0.0; ndof], vals: vec![0.0; nnz] }
+        ThreadBuffers { ws, out: Box::default() }
+    }
+}
+
+/// How the parallel element loop shares the elements: contiguous chunks of `per` elements, one
+/// per thread; each thread evaluates the elements of its chunk whose nodes no other chunk's
+/// elements touch (`interior`), so that the threads add into disjoint force and matrix entries;
+/// the elements on the chunks' borders (`border`) follow on one thread.
+struct Partition {
+    threads: usize,
+    per: usize,
+    interior: Vec<Vec<usize>>,
+    border: Vec<usize>,
+}
+
+impl Partition {
+    fn new(model: &Model, threads: usize) -> Partition {
+        let elements = &model.mesh.elements;
+        let per = elements.len().div_ceil(threads).max(1);
+        // the chunk whose elements alone touch each node (MIXED: several chunks')
+        const NONE: usize = usize::MAX;
+        const MIXED: usize = usize::MAX - 1;
+        let mut owner = vec![NONE; model.mesh.positions.len()];
+        for (e, nodes) in elements.iter().enumerate() {
+            for &n in nodes {
+                owner[n] = match owner[n] {
+                    NONE => e / per,
+                    o if o == e / per => o,
+                    _ => MIXED,
+                };
+            }
+        }
+        let mut interior = vec![Vec::new(); threads];
+        let mut border = Vec::new();
+        for (e, nodes) in elements.iter().enumerate() {
+            if nodes.iter().any(|&n| owner[n] == MIXED) {
+                border.push(e);
+            } else {
+                interior[e / per].push(e);
+            }
+        }
+        Partition { threads, per, interior, border }
+    }
+}
+
+/// Where the element loop adds its forces and matrix values: a slice of its own, or one that
+/// the element loop's threads share.
+trait Accumulate {
+    fn add(&mut self, i: usize, v: f64);
+}
+
+impl Accumulate for &mut [f64] {
+    #[inline(always)]
+    fn add(&mut self, i: usize, v: f64) {
+        self[i] += v;
+    }
+}
+
+/// A slice the threads of the element loop add into at once, each at entries no other thread
+/// adds to: an entry (a node's force coordinate, the matrix entry of two nodes' coordinates)
+/// is added to only by elements holding those nodes, and the interior elements of two chunks
+/// share no node ([`Partition`]). Plain loads and stores (relaxed atomics measured 1.7x slower
+/// per element on large meshes).
+#[derive(Clone, Copy)]
+struct Shared<'a> {
+    ptr: *mut f64,
+    len: usize,
+    _borrow: std::marker::PhantomData<&'a mut [f64]>,
+}
+
+// SAFETY: the threads holding copies of one `Shared` write disjoint entries (see above), and
+// the exclusive borrow it was made from outlives them (they are joined inside the borrow).
+unsafe impl Send for Shared<'_> {}
+
+impl<'a> Shared<'a> {
+    fn new(values: &'a mut [f64]) -> Shared<'a> {
+        Shared { ptr: values.as_mut_ptr(), len: values.len(), _borrow: std::marker::PhantomData }
+    }
+}
+
+impl Accumulate for Shared<'_> {
+    #[inline(always)]
+    fn add(&mut self, i: usize, v: f64) {
+        assert!(i < self.len, "entry {i} outside the shared slice of {}", self.len);
+        // SAFETY: in bounds (checked); no other thread writes or reads entry i meanwhile.
+        unsafe { *self.ptr.add(i) += v };
     }
 }
 
@@ -138,22 +221,20 @@ struct ElementJob<'a> {
 }
 
 impl ElementJob<'_> {
-    /// `eas` holds the EAS slots of exactly the elements in `range`.
+    /// Evaluates `elements`, whose EAS parameters `eas` holds from element `start` on.
     fn run(
         &self,
-        range: std::ops::Range<usize>,
+        (elements, start): (impl IntoIterator<Item = usize>, usize),
         eas: &mut [[f64; 5]],
-        ws: &mut Workspace,
-        out: &mut ElementOutput,
-        f: &mut [f64],
-        vals: &mut [f64],
+        (ws, out): (&mut Workspace, &mut ElementOutput),
+        mut f: impl Accumulate,
+        mut vals: impl Accumulate,
     ) -> Result<f64, AssemblyError> {
         let nl = self.model.section.layers.len();
-        let start = range.start;
         let (ck, cd) = self.tangent.map_or((0.0, 0.0), |w| (w.ck, w.cd));
         let want_h = self.tangent.is_some();
         let mut energy = 0.0;
-        for e in range {
+        for e in elements {
             let g = &self.elem_dofs[e];
             let mut q = [[0.0; 3]; 8];
             let mut qd = [[0.0; 3]; 8];
@@ -169,7 +250,7 @@ impl ElementJob<'_> {
                 .map_err(|error| AssemblyError::Element { element: e, error })?;
             energy += out.energy;
             for a in 0..24 {
-                f[g[a]] += out.f[a];
+                f.add(g[a], out.f[a]);
             }
             if want_h {
                 condense(&mut out.h, self.elem_links.of(e));
@@ -180,7 +261,7 @@ impl ElementJob<'_> {
                     for b in 0..24 {
                         let k = m[b];
                         if k != SKIP {
-                            vals[k as usize] += row[b];
+                            vals.add(k as usize, row[b]);
                         }
                     }
                 }
@@ -188,6 +269,49 @@ impl ElementJob<'_> {
         }
         Ok(energy)
     }
+}
+
+/// The element loop on `part.threads` threads: the chunks' interior elements at once, each
+/// thread adding straight into the shared `f` and `vals`, then the border elements on this
+/// thread. The calling thread takes the first chunk with the workspaces `main`, the others the
+/// `pool`'s. Returns the strain energy.
+fn parallel(
+    job: &ElementJob,
+    part: &Partition,
+    (main, pool): ((&mut Workspace, &mut ElementOutput), &mut [ThreadBuffers]),
+    eas: &mut [[f64; 5]],
+    (f, vals): (&mut [f64], &mut [f64]),
+) -> Result<f64, AssemblyError> {
+    let nl = job.model.section.layers.len();
+    let per = part.per;
+    let results: Vec<Result<f64, AssemblyError>> = {
+        let (fs, vs) = (Shared::new(f), Shared::new(vals));
+        let mut chunks = eas.chunks_mut(per * nl.max(1));
+        let first = chunks.next().unwrap_or_default();
+        std::thread::scope(|sc| {
+            let mut handles = Vec::new();
+            for ((t, buf), mine) in pool.iter_mut().take(part.threads - 1).enumerate().zip(chunks) {
+                let elements = &part.interior[t + 1];
+                let worker = std::thread::Builder::new().name(crate::WORKER_THREAD_NAME.into());
+                let spawned = worker.spawn_scoped(sc, move || {
+                    let ws = (&mut buf.ws, &mut *buf.out);
+                    job.run((elements.iter().copied(), (t + 1) * per), mine, ws, fs, vs)
+                });
+                handles.push(spawned.expect("the element loop starts its threads"));
+            }
+            let mut all =
+                vec![job.run((part.interior[0].iter().copied(), 0), first, (&mut *main.0, &mut *main.1), fs, vs)];
+            for h in handles {
+                all.push(h.join().unwrap_or(Err(AssemblyError::NonFinite)));
+            }
+            all
+        })
+    };
+    let mut energy = 0.0;
+    for r in results {
+        energy += r?;
+    }
+    Ok(energy + job.run((part.border.iter().copied(), 0), eas, main, f, vals)?)
 }
 
 /// Assembly data and workspaces for one model.
@@ -221,6 +345,8 @@ pub struct Assembly {
     pub min_per_thread: usize,
     ws_points: usize,
     pool: Vec<ThreadBuffers>,
+    /// The parallel element loop's partition, for the last thread count.
+    partition: Option<Partition>,
 }
 
 /// Global coordinate of local column `col` of element nodes `nodes`.
@@ -418,6 +544,7 @@ impl Assembly {
             min_per_thread: MIN_ELEMENTS_PER_THREAD,
             ws_points: max_pts,
             pool: Vec::new(),
+            partition: None,
         })
     }
 
@@ -446,79 +573,30 @@ impl Assembly {
             self.vals.fill(0.0);
             self.symmetric = model.section.damping == 0.0;
         }
-        let nl = model.section.layers.len();
         let nel = model.elements.len();
         let threads = self.threads_for(nel);
-        let mut energy;
-        if threads <= 1 {
-            let job = ElementJob {
-                model,
-                elem_dofs: &self.elem_dofs,
-                elem_links: &self.elem_links,
-                scatter: &self.scatter,
-                x,
-                v,
-                tangent,
-            };
-            energy = job.run(0..nel, eas, &mut self.ws, &mut self.out, f, &mut self.vals)?;
+        let job = ElementJob {
+            model,
+            elem_dofs: &self.elem_dofs,
+            elem_links: &self.elem_links,
+            scatter: &self.scatter,
+            x,
+            v,
+            tangent,
+        };
+        let mut energy = if threads <= 1 {
+            job.run((0..nel, 0), eas, (&mut self.ws, &mut self.out), &mut *f, &mut self.vals[..])?
         } else {
-            // Contiguous element chunks, one per thread; each thread owns a force vector and
-            // a matrix-value buffer, summed afterwards. Threads live only inside this call.
+            if self.partition.as_ref().is_none_or(|p| p.threads != threads) {
+                self.partition = Some(Partition::new(model, threads));
+            }
             while self.pool.len() < threads - 1 {
-                let max_pts = self.ws_points;
-                self.pool.push(ThreadBuffers::new(max_pts, self.ws.want_energy, f.len(), self.vals.len()));
+                self.pool.push(ThreadBuffers::new(self.ws_points, self.ws.want_energy));
             }
-            let per = nel.div_ceil(threads);
-            let job = ElementJob {
-                model,
-                elem_dofs: &self.elem_dofs,
-                elem_links: &self.elem_links,
-                scatter: &self.scatter,
-                x,
-                v,
-                tangent,
-            };
-            let (first_eas, mut rest_eas) = eas.split_at_mut(per.min(nel) * nl);
-            let results: Vec<Result<f64, AssemblyError>> = std::thread::scope(|sc| {
-                let mut handles = Vec::new();
-                for (t, buf) in self.pool.iter_mut().take(threads - 1).enumerate() {
-                    let lo = (t + 1) * per;
-                    let hi = ((t + 2) * per).min(nel);
-                    let (mine, tail) = std::mem::take(&mut rest_eas).split_at_mut((hi.max(lo) - lo) * nl);
-                    rest_eas = tail;
-                    let job = &job;
-                    let worker = std::thread::Builder::new().name(crate::WORKER_THREAD_NAME.into());
-                    let spawned = worker.spawn_scoped(sc, move || {
-                        buf.f.fill(0.0);
-                        if want_h {
-                            buf.vals.fill(0.0);
-                        }
-                        job.run(lo..hi.max(lo), mine, &mut buf.ws, &mut buf.out, &mut buf.f, &mut buf.vals)
-                    });
-                    handles.push(spawned.expect("the element loop starts its threads"));
-                }
-                let mine = job.run(0..per.min(nel), first_eas, &mut self.ws, &mut self.out, f, &mut self.vals);
-                let mut all = vec![mine];
-                for h in handles {
-                    all.push(h.join().unwrap_or(Err(AssemblyError::NonFinite)));
-                }
-                all
-            });
-            energy = 0.0;
-            for r in results {
-                energy += r?;
-            }
-            for buf in self.pool.iter().take(threads - 1) {
-                for (a, b) in f.iter_mut().zip(&buf.f) {
-                    *a += b;
-                }
-                if want_h {
-                    for (a, b) in self.vals.iter_mut().zip(&buf.vals) {
-                        *a += b;
-                    }
-                }
-            }
-        }
+            let part = self.partition.as_ref().expect("built above");
+            let main = (&mut self.ws, &mut *self.out);
+            parallel(&job, part, (main, &mut self.pool), eas, (f, &mut self.vals))?
+        };
         for s in &model.springs {
             for d in 0..3 {
                 let gi = 6 * s.node + d;

@@ -337,11 +337,16 @@ fn prescribed_motion_reaction_matches_inertia() {
 
 #[test]
 fn threaded_element_loop_matches_serial() {
+    // two and three threads add straight into the one matrix (each its chunk's interior
+    // elements, the chunk borders after): the sums of one thread to round-off
     let base = scene("iso_plate_static.json", &["mesh.plate.nx=20", "mesh.plate.ny=20", "threads=1"]);
-    let mut par = base.clone();
-    par.threads = 2;
+    let with = |threads: usize| {
+        let mut s = base.clone();
+        s.threads = threads;
+        s
+    };
     let mut results = Vec::new();
-    for scene in [base, par] {
+    for scene in [with(1), with(2), with(3)] {
         let model = Model::new(&scene).unwrap();
         let mut asm = Assembly::new(&model).expect("assembly");
         assert_eq!(asm.threads_for(model.elements.len()), scene.threads, "400 elements: the threads run");
@@ -355,16 +360,18 @@ fn threaded_element_loop_matches_serial() {
         asm.internal(&model, (&x, &v), Some(TangentWeights { ck: 1.0, cd: 0.5 }), &mut eas, &mut f).unwrap();
         results.push((f, asm.vals.clone(), eas));
     }
-    let (a, b) = (&results[0], &results[1]);
+    let a = &results[0];
     let fmax = a.0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let kmax = a.1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    for (x, y) in a.0.iter().zip(&b.0) {
-        assert!((x - y).abs() <= 1e-13 * fmax);
+    for b in &results[1..] {
+        for (x, y) in a.0.iter().zip(&b.0) {
+            assert!((x - y).abs() <= 1e-13 * fmax);
+        }
+        for (x, y) in a.1.iter().zip(&b.1) {
+            assert!((x - y).abs() <= 1e-13 * kmax);
+        }
+        assert_eq!(a.2, b.2, "EAS parameters are per element and must be identical");
     }
-    for (x, y) in a.1.iter().zip(&b.1) {
-        assert!((x - y).abs() <= 1e-13 * kmax);
-    }
-    assert_eq!(a.2, b.2, "EAS parameters are per element and must be identical");
 }
 
 #[test]

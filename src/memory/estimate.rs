@@ -49,8 +49,6 @@ pub struct Counts {
     /// Ordered pairs of nodes that share an element, each node with itself: the matrix has at
     /// most 36 entries per pair.
     pub node_pairs: u64,
-    /// Threads of the element loop (each extra one holds a force vector and matrix values).
-    pub threads: u64,
 }
 
 /// Sizes of the numeric factorization, from the symbolic one.
@@ -123,7 +121,7 @@ impl Estimate {
             parts: vec![
                 ("element data", model_bytes(c)),
                 ("matrix pattern and scatter map", pattern_bytes(c, n, nnz)),
-                ("matrix values", values_bytes(c, nnz)),
+                ("matrix values", values_bytes(nnz)),
                 ("factorization (at least)", factor),
                 ("state and integrator vectors", state_bytes(c)),
                 ("workspaces", FIXED),
@@ -138,7 +136,7 @@ impl Estimate {
         let mut parts = vec![
             ("element data", model_bytes(c)),
             ("matrix pattern and scatter map", pattern_bytes(c, n, nnz)),
-            ("matrix values", values_bytes(c, nnz)),
+            ("matrix values", values_bytes(nnz)),
             ("factorization", factor),
             ("state and integrator vectors", state_bytes(c)),
             ("workspaces", FIXED),
@@ -167,10 +165,9 @@ fn pattern_bytes(c: &Counts, n: u64, nnz: u64) -> u64 {
     (2 * csc).saturating_add(maps).saturating_add(elements).saturating_add(c.nodes * ADJACENCY_PER_NODE)
 }
 
-/// The matrix and mass values, and each extra thread's matrix values and force vector.
-fn values_bytes(c: &Counts, nnz: u64) -> u64 {
-    let per_thread = (nnz + 6 * c.nodes).saturating_mul(WORD);
-    (2 * nnz).saturating_mul(WORD).saturating_add(c.threads.saturating_sub(1).saturating_mul(per_thread))
+/// The matrix and mass values (the element loop's threads add into the one matrix).
+fn values_bytes(nnz: u64) -> u64 {
+    (2 * nnz).saturating_mul(WORD)
 }
 
 /// The coordinate vectors and EAS copies of the simulation.
@@ -203,7 +200,6 @@ mod tests {
             element_bytes: 11_000,
             eas_slots: n * n,
             node_pairs: nodes + 2 * (2 * n * (n + 1) + 2 * n * n),
-            threads: 1,
         }
     }
 

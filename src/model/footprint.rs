@@ -41,7 +41,6 @@ pub(super) fn counts(scene: &Scene) -> Counts {
         element_bytes: element_bytes as u64,
         eas_slots: elements.saturating_mul(layers as u64),
         node_pairs,
-        threads: scene.threads as u64,
     }
 }
 
