@@ -71,6 +71,11 @@ pub mod model;
 mod model;
 #[cfg(feature = "internals")]
 #[doc(hidden)]
+pub mod ordering;
+#[cfg(not(feature = "internals"))]
+mod ordering;
+#[cfg(feature = "internals")]
+#[doc(hidden)]
 pub mod output;
 #[cfg(not(feature = "internals"))]
 mod output;
@@ -84,6 +89,7 @@ mod problem;
 pub mod section;
 #[cfg(not(feature = "internals"))]
 mod section;
+mod split_cholesky;
 
 // The FMI layer, declared once so that cbindgen finds the exports once; the project's tools
 // and tests reach its internals through `fmi_internals`.

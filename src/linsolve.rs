@@ -14,6 +14,7 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
 };
@@ -24,6 +25,7 @@ use faer::{Conj, MatMut, Par, Side};
 
 use crate::gmres::{GmresWork, Operator};
 use crate::memory::{bytes_text, try_copy, try_vec, AllocError, FactorSizes, LU_PER_CHOLESKY};
+use crate::split_cholesky::{Split, SplitCholesky};
 
 /// A failed factorization or solve.
 #[derive(Clone, Debug, PartialEq)]
@@ -78,6 +80,8 @@ enum Factored {
     DenseLu,
     /// The Cholesky factor of the symmetric part, for GMRES on the kept unsymmetric matrix.
     Krylov,
+    /// The split Cholesky factorization (two halves on two threads).
+    SplitLlt,
 }
 
 /// How unsymmetric matrices are solved (sparse methods; dense systems always use LU).
@@ -237,6 +241,8 @@ pub struct LinearStats {
     pub krylov_solves: usize,
     pub krylov_iterations: usize,
     pub krylov_fallbacks: usize,
+    /// Cholesky factorizations split at the ordering's first cut (two halves at once).
+    pub split_llt: usize,
 }
 
 pub struct LinearSolver {
@@ -269,6 +275,23 @@ pub struct LinearSolver {
     pool: Option<JoinedPool>,
     /// What the Cholesky workspace was sized for (`None`: not yet).
     mem_par: Option<Par>,
+    /// A fill-reducing ordering for the Cholesky factorization given by the caller
+    /// (`perm[new] = old`, and its inverse); None: approximate minimum degree.
+    ordering: Option<Given>,
+    /// Whether the symbolic analysis took that ordering (it fills less than the minimum degree).
+    ordering_kept: bool,
+    /// The Cholesky factorization split at the ordering's first cut, built on the first
+    /// parallel factorization (None: not yet, or `split_unusable`).
+    split: Option<Box<SplitCholesky>>,
+    split_unusable: bool,
+}
+
+/// An ordering given to the solver: `perm[new] = old`, its inverse, and where its first cut
+/// splits the unknowns.
+struct Given {
+    perm: Vec<usize>,
+    inverse: Vec<usize>,
+    split: Option<Split>,
 }
 
 /// A thread pool whose threads are joined when it is dropped, so that none runs on after its
@@ -306,9 +329,15 @@ impl Drop for JoinedPool {
     }
 }
 
-/// The smallest system whose Cholesky factorization runs on more than one thread: below it
-/// the supernodes are too small to share (BENCHMARKS.md, "Threads").
+/// The smallest system whose Cholesky factorization runs on faer's parallel supernodal code
+/// where it is not split ([`SPLIT_MIN_UNKNOWNS`]; GMRES's preconditioner, a mesh whose nested
+/// dissection is not kept): below it the supernodes are too small to share (BENCHMARKS.md,
+/// "Threads").
 pub const PARALLEL_MIN_UNKNOWNS: usize = 10_000;
+
+/// The smallest system whose Cholesky factorization is split at the nested dissection's first
+/// cut on two threads ([`crate::split_cholesky`]; BENCHMARKS.md, "Threads").
+pub const SPLIT_MIN_UNKNOWNS: usize = 5_000;
 
 impl LinearSolver {
     /// A solver for `n` x `n` matrices on the CSC pattern (`col_ptr`, `row_idx`; both
@@ -337,7 +366,69 @@ impl LinearSolver {
             threads: 1,
             pool: None,
             mem_par: None,
+            ordering: None,
+            ordering_kept: false,
+            split: None,
+            split_unusable: false,
         })
+    }
+
+    /// Offers `perm` (`perm[new] = old`, a permutation of the unknowns, for example
+    /// [`crate::ordering::nested_dissection`]) as the Cholesky factorization's ordering: the
+    /// symbolic analysis takes it where its factor has fewer entries than under the approximate
+    /// minimum degree (it then analyses both). A permutation of the wrong length or with repeats
+    /// is ignored. Takes effect at the next symbolic analysis. Where `split` tells the halves
+    /// and separator of its first cut, factorizations on more than one thread run the halves at
+    /// once ([`crate::split_cholesky`]).
+    pub fn set_ordering(&mut self, perm: Vec<usize>, split: Option<Split>) {
+        let mut inverse = vec![usize::MAX; self.n];
+        let valid = perm.len() == self.n
+            && perm
+                .iter()
+                .enumerate()
+                .all(|(new, &old)| old < self.n && std::mem::replace(&mut inverse[old], new) == usize::MAX);
+        if valid {
+            self.ordering = Some(Given { perm, inverse, split });
+            self.chol = None;
+            self.mem_par = None;
+            self.split = None;
+            self.split_unusable = false;
+        }
+    }
+
+    /// Whether the next Cholesky factorization is the split one: more than one thread, a large
+    /// system, the given ordering kept and split; builds the split on first use.
+    fn split_ready(&mut self) -> Result<bool, LinearError> {
+        if !self.split_wanted() || self.split_unusable {
+            return Ok(false);
+        }
+        self.cholesky_symbolic()?;
+        if self.split.is_none() {
+            let built = match (&self.ordering, self.ordering_kept) {
+                (Some(Given { perm, split: Some(split), .. }), true) => {
+                    SplitCholesky::new(&self.col_ptr, &self.row_idx, perm, *split)
+                }
+                _ => None,
+            };
+            self.split_unusable = built.is_none();
+            self.split = built.map(Box::new);
+        }
+        Ok(self.split.is_some())
+    }
+
+    /// Whether the split factorization is worth it: more than one thread, a system of at least
+    /// [`SPLIT_MIN_UNKNOWNS`] unknowns.
+    fn split_wanted(&self) -> bool {
+        self.threads > 1 && self.n >= SPLIT_MIN_UNKNOWNS
+    }
+
+    /// The split Cholesky factorization of `vals`, its halves on the solver's pool.
+    fn split_numeric(&mut self, vals: &[f64]) -> bool {
+        if self.pool.is_none() {
+            self.pool = JoinedPool::new(self.threads);
+        }
+        let pool = self.pool.as_ref().and_then(|p| p.pool.as_ref());
+        self.split.as_mut().is_some_and(|s| s.factorize(vals, pool))
     }
 
     /// Factorizes symmetric systems of at least [`PARALLEL_MIN_UNKNOWNS`] unknowns on
@@ -400,6 +491,13 @@ impl LinearSolver {
         }
     }
 
+    /// Whether the Cholesky factorization runs in the ordering given by
+    /// [`LinearSolver::set_ordering`] (known once analysed).
+    #[cfg_attr(not(feature = "internals"), allow(dead_code))]
+    pub fn ordering_kept(&self) -> bool {
+        self.ordering_kept
+    }
+
     /// Whether unsymmetric matrices will be solved by GMRES (a sparse method and
     /// [`Unsymmetric::Krylov`]).
     pub fn uses_krylov(&self) -> bool {
@@ -423,7 +521,7 @@ impl LinearSolver {
         let dim = self.n;
         let par = self.cholesky_par();
         let sym = self.cholesky_symbolic()?;
-        let values = sym.len_val() as u64;
+        let mut values = sym.len_val() as u64;
         let scratch = Self::llt_scratch(sym, par).unaligned_bytes_required() as u64;
         let structure = match sym.raw() {
             faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Supernodal(s) => {
@@ -432,7 +530,24 @@ impl LinearSolver {
             faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Simplicial(s) => s.row_idx().len() + 4 * dim,
         } as u64;
         let lu = LU_PER_CHOLESKY.saturating_mul(values.saturating_mul(8).saturating_add(scratch));
+        values = values.saturating_add(self.split_extra_values());
         Ok(FactorSizes { values, scratch, symbolic: 8 * structure, lu })
+    }
+
+    /// The values the split factorization holds beyond the whole factor's, when it will run:
+    /// the separator block twice in the halves' factors, their copies `T` and `T T^T`, the
+    /// separator's dense factor (at most six separator-squared matrices in all), and the
+    /// halves' copies of the matrix's lower triangle.
+    fn split_extra_values(&self) -> u64 {
+        match &self.ordering {
+            Some(Given { split: Some(split), .. })
+                if self.ordering_kept && self.split_wanted() && !self.split_unusable =>
+            {
+                let ns = split.separator as u64;
+                6 * ns * ns + (self.row_idx.len() + self.n) as u64 / 2
+            }
+            _ => 0,
+        }
     }
 
     /// The workspace of the numeric Cholesky factorization (sequential and by `par`) and of a
@@ -452,8 +567,19 @@ impl LinearSolver {
                 supernodal_flop_ratio_threshold: self.supernodal_threshold(),
                 ..Default::default()
             };
-            let sym = factorize_symbolic_cholesky(self.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
-                .map_err(|e| symbolic_error(e, "symbolic Cholesky factorization", self.row_idx.len()))?;
+            let analyse = |ordering| {
+                factorize_symbolic_cholesky(self.symbolic(), Side::Lower, ordering, params)
+                    .map_err(|e| symbolic_error(e, "symbolic Cholesky factorization", self.row_idx.len()))
+            };
+            let mut sym = analyse(SymmetricOrdering::Amd)?;
+            // the given ordering where it fills less than the minimum degree
+            if let Some(Given { perm, inverse, .. }) = &self.ordering {
+                let given = analyse(SymmetricOrdering::Custom(PermRef::new_checked(perm, inverse, self.n)))?;
+                self.ordering_kept = given.len_val() < sym.len_val();
+                if self.ordering_kept {
+                    sym = given;
+                }
+            }
             self.chol = Some(sym);
         }
         Ok(self.chol.as_ref().expect("computed above"))
@@ -600,9 +726,14 @@ impl LinearSolver {
             return self.factorize_dense(vals, symmetric);
         }
         if symmetric {
-            self.cholesky_buffers()?;
-            let ok = self.llt_numeric(vals);
-            if self.record_llt(ok, Factored::Llt) {
+            let (ok, kind) = if self.split_ready()? {
+                (self.split_numeric(vals), Factored::SplitLlt)
+            } else {
+                self.cholesky_buffers()?;
+                (self.llt_numeric(vals), Factored::Llt)
+            };
+            if self.record_llt(ok, kind) {
+                self.stats.split_llt += usize::from(kind == Factored::SplitLlt);
                 return Ok(());
             }
         } else if self.uses_krylov() && !self.krylov_unusable {
@@ -713,6 +844,10 @@ impl LinearSolver {
                 lu.solve_in_place_with_conj(Conj::No, mat, par, MemStack::new(&mut self.mem));
             }
             Factored::Krylov => return self.solve_krylov(rhs),
+            Factored::SplitLlt => {
+                let pool = self.pool.as_ref().and_then(|p| p.pool.as_ref());
+                self.split.as_mut().expect("factorized").solve(rhs, pool);
+            }
             Factored::DenseLlt => {
                 let d = self.dense.as_ref().unwrap();
                 faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(

@@ -62,6 +62,7 @@ impl Simulation {
         let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, method)?;
         lin.unsymmetric = model.unsymmetric;
         lin.set_threads(model.threads);
+        crate::ordering::offer(&model, &mut lin);
         let memory = Simulation::check_memory(&model, &asm, &mut lin)?;
         let newton = Newton::new(lin, asm.n);
         let mut state = State::initial(&model)?;

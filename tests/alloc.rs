@@ -85,25 +85,47 @@ fn stepping_allocates_nothing() {
     assert_eq!(n, 0);
 }
 
-#[test]
-fn factorization_and_solve_allocate_nothing() {
-    use ancf_shell::assembly::{Assembly, TangentWeights};
-    use ancf_shell::linsolve::LinearSolver;
+/// The Iso plate's model (scene overrides `sets`), its assembly and a linear solver (the
+/// nested dissection offered, on `threads` threads), the matrix assembled at the reference state
+/// and factorized once: (model, assembly, solver, coordinates, velocities, forces, EAS).
+#[allow(clippy::type_complexity)]
+fn plate_system(
+    sets: &[&str],
+    threads: usize,
+) -> (
+    ancf_shell::model::Model,
+    ancf_shell::assembly::Assembly,
+    ancf_shell::linsolve::LinearSolver,
+    [Vec<f64>; 3],
+    Vec<[f64; 5]>,
+) {
+    use ancf_shell::assembly::Assembly;
+    use ancf_shell::linsolve::{LinearSolver, Method};
     use ancf_shell::model::Model;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes/iso_plate.json");
-    let model = Model::new(&Scene::load(&path, &[]).unwrap()).unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let model = Model::new(&Scene::load(&path, &sets).unwrap()).unwrap();
     let mut asm = Assembly::new(&model).expect("assembly");
-    let mut lin =
-        LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, ancf_shell::linsolve::Method::Auto).unwrap();
+    let mut lin = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto).unwrap();
+    ancf_shell::ordering::offer(&model, &mut lin);
+    lin.set_threads(threads);
     let x = model.reference_state();
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];
     let mut eas = vec![[0.0; 5]; model.elements.len()];
-    asm.internal(&model, (&x, &v), Some(TangentWeights { ck: 1.0, cd: 0.0 }), &mut eas, &mut f).unwrap();
+    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).unwrap();
     lin.factorize(&asm.vals, true).unwrap();
+    (model, asm, lin, [x, v, f], eas)
+}
+
+const STIFFNESS: ancf_shell::assembly::TangentWeights = ancf_shell::assembly::TangentWeights { ck: 1.0, cd: 0.0 };
+
+#[test]
+fn factorization_and_solve_allocate_nothing() {
+    let (model, mut asm, mut lin, [x, v, mut f], mut eas) = plate_system(&[], 1);
     let mut rhs = vec![1.0; asm.n];
     let a0 = allocs();
-    asm.internal(&model, (&x, &v), Some(TangentWeights { ck: 1.0, cd: 0.0 }), &mut eas, &mut f).unwrap();
+    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).unwrap();
     let a1 = allocs();
     lin.factorize(&asm.vals, true).unwrap();
     let a2 = allocs();
@@ -111,6 +133,20 @@ fn factorization_and_solve_allocate_nothing() {
     let a3 = allocs();
     eprintln!("allocations: assembly {}, factorization {}, solve {}", a1 - a0, a2 - a1, a3 - a2);
     assert_eq!((a1 - a0, a3 - a2), (0, 0));
+}
+
+/// The split factorization's solve (two threads, nested dissection) allocates nothing on the
+/// calling thread either.
+#[test]
+fn split_solve_allocates_nothing() {
+    let (_, asm, mut lin, _, _) = plate_system(&["mesh.plate.nx=32", "mesh.plate.ny=32"], 2);
+    let mut rhs = vec![1.0; asm.n];
+    lin.solve(&mut rhs).unwrap();
+    lin.factorize(&asm.vals, true).unwrap();
+    assert_eq!(lin.stats.split_llt, 2, "6,336 unknowns on two threads: the split runs");
+    let a0 = allocs();
+    lin.solve(&mut rhs).unwrap();
+    assert_eq!(allocs() - a0, 0);
 }
 
 /// `fmi2DoStep` through the FMU adapter allocates nothing either (after the first steps): the

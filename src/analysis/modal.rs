@@ -182,6 +182,7 @@ pub(crate) fn solve(
     let shifted: Vec<f64> = pencil.k.iter().zip(&pencil.m).map(|(k, m)| k - sigma * m).collect();
     let mut lin = LinearSolver::with_method(n, &pencil.col_ptr, &pencil.row_idx, Method::Auto)
         .map_err(|e| ModalError::NoConvergence(e.to_string()))?;
+    crate::ordering::offer(problem.model, &mut lin);
     lin.factorize(&shifted, true).map_err(ModalError::Linear)?;
     let p = (2 * nmodes).max(nmodes + 8).min(n);
     // start block: the mass diagonal, then pseudo-random vectors
