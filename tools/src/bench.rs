@@ -192,6 +192,7 @@ impl PlateSystem {
         let mut asm = Assembly::new(&model).expect("assembly");
         let mut lin =
             LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto).expect("linear solver");
+        ancf_shell::ordering::offer(&model, &mut lin);
         let x = model.reference_state();
         let v = vec![0.0; x.len()];
         let mut f = vec![0.0; x.len()];
@@ -414,4 +415,58 @@ pub fn iteration_threads(n: usize, repeats: usize) -> (usize, f64, f64) {
     }
     let [t1, t2] = times;
     (asm.n, stats(t1).0, stats(t2).0)
+}
+
+/// The clamped plate's numeric Cholesky factorization under the approximate minimum degree and
+/// the nested-dissection ordering, on 1 and 2 threads, alternating, wall time:
+/// (unknowns, factor values [AMD, ND], median seconds [[AMD 1, AMD 2], [ND 1, ND 2]]).
+pub fn ordering_timing(n: usize, repeats: usize) -> (usize, [u64; 2], [[f64; 2]; 2]) {
+    let PlateSystem { model, asm, .. } = PlateSystem::new(n, 2);
+    let node_of: Vec<usize> = model.free.iter().map(|&g| g / 6).collect();
+    let nd = ancf_shell::ordering::nested_dissection(&model.mesh.positions, &model.mesh.elements, &node_of);
+    // one solver per ordering and thread count, so that no pool is rebuilt between samples
+    let mut solvers: Vec<LinearSolver> = (0..4)
+        .map(|i| {
+            let mut s = LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, Method::Auto).expect("solver");
+            if i >= 2 {
+                s.set_ordering(nd.perm.clone(), nd.split);
+            }
+            s.set_threads(1 + i % 2);
+            s
+        })
+        .collect();
+    let mut values = [0; 2];
+    for (i, s) in solvers.iter_mut().enumerate() {
+        // the one-thread factors (the split adds its separator blocks)
+        let v = s.analyze().expect("analysis").values;
+        if i % 2 == 0 {
+            values[i / 2] = v;
+        }
+        s.factorize(&asm.vals, true).expect("factorization");
+    }
+    // every solver gives the first one's solution
+    let b: Vec<f64> = (0..asm.n).map(|i| 1.0 + (i as f64 * 0.37).sin()).collect();
+    let sols: Vec<Vec<f64>> = solvers
+        .iter_mut()
+        .map(|s| {
+            let mut x = b.clone();
+            s.solve(&mut x).expect("solve");
+            x
+        })
+        .collect();
+    let scale = sols[0].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    for x in &sols[1..] {
+        let d = x.iter().zip(&sols[0]).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(d <= 1e-8 * scale, "solutions differ by {d:e} (scale {scale:e})");
+    }
+    let mut times = vec![Vec::new(); 4];
+    for r in 0..repeats {
+        for i in 0..4 {
+            let i = if r % 2 == 0 { i } else { 3 - i };
+            let s = &mut solvers[i];
+            times[i].push(wall_of(1, &mut || s.factorize(&asm.vals, true).expect("factorization")));
+        }
+    }
+    let med = |i: usize| stats(times[i].clone()).0;
+    (asm.n, values, [[med(0), med(1)], [med(2), med(3)]])
 }

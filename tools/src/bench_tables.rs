@@ -26,8 +26,9 @@ pub fn cli(args: &[String]) -> Result<(), String> {
         "memory" => memory(args),
         "memory-one" => memory_one(args),
         "threads" => threads(args),
+        "ordering" => ordering(args),
         other => Err(format!(
-            "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], threads [sizes] [iteration sizes], cases, accuracy, fmu, memory [sizes] [damping])"
+            "unknown benchmark '{other}' (kernels, strip, scaling [sizes], linear [sizes], threads [sizes] [iteration sizes], ordering [sizes], cases, accuracy, fmu, memory [sizes] [damping])"
         )),
     }
 }
@@ -301,6 +302,26 @@ pub fn threads(args: &[String]) -> Result<(), String> {
         let repeats = if n >= 128 { 5 } else { 9 };
         let (dofs, t1, t2) = iteration_threads(n, repeats);
         println!("| {n}x{n} | {dofs} | {t1:.4} | {t2:.4} | {:.2} |", t1 / t2);
+    }
+    Ok(())
+}
+
+/// `bench ordering [sizes]`: fill and factorization time under AMD and nested dissection.
+pub fn ordering(args: &[String]) -> Result<(), String> {
+    let sizes: Vec<usize> =
+        args.get(1).map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect()).unwrap_or(vec![16, 32, 64, 128]);
+    println!("numeric Cholesky of the clamped plate, wall time, median of alternating runs");
+    println!("| plate | unknowns | factor values AMD / ND (M) | AMD 1 thread (s) | AMD 2 threads (s) | ND 1 thread (s) | ND 2 threads (s) | AMD 1 / ND 2 |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for n in sizes {
+        let repeats = if n >= 128 { 5 } else { 11 };
+        let (dofs, v, [[a1, a2], [n1, n2]]) = ordering_timing(n, repeats);
+        println!(
+            "| {n}x{n} | {dofs} | {:.2} / {:.2} | {a1:.4} | {a2:.4} | {n1:.4} | {n2:.4} | {:.2} |",
+            v[0] as f64 / 1e6,
+            v[1] as f64 / 1e6,
+            a1 / n2
+        );
     }
     Ok(())
 }

@@ -87,7 +87,7 @@ struct BenchArgs {
     #[arg(value_enum, default_value_t = Bench::Kernels)]
     what: Bench,
     /// Arguments of the benchmark (kernels: calls and repeats, e.g. `200 1`; scaling: sizes and threads, e.g. `8,16,32 1`; linear: sizes;
-    /// threads: element-loop sizes and iteration sizes, e.g. `4,8,16 16,32`).
+    /// threads: element-loop sizes and iteration sizes, e.g. `4,8,16 16,32`; ordering: sizes).
     #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
     args: Vec<String>,
 }
@@ -100,6 +100,7 @@ enum Bench {
     Scaling,
     Linear,
     Threads,
+    Ordering,
     Cases,
     Accuracy,
     Fmu,
