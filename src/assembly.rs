@@ -26,6 +26,16 @@ pub const MAX_THREADS: usize = 64;
 pub struct TangentWeights {
     pub ck: f64,
     pub cd: f64,
+    /// The symmetric tangent of a damped model: the elements leave out the one unsymmetric term,
+    /// the damping stress's dependence on the positions through the strain rate `B(q) qd`
+    /// (`ck alpha_d B^T C B(qd)`, about `h |qd'| / 2` of the damping part in an HHT step, qd' the
+    /// velocity gradients in 1/s), so that their matrices are symmetric as computed.
+    pub symmetric: bool,
+}
+
+impl TangentWeights {
+    /// The stiffness tangent K alone (statics, modal analysis).
+    pub const STIFFNESS: TangentWeights = TangentWeights { ck: 1.0, cd: 0.0, symmetric: false };
 }
 
 /// Where external forces are evaluated.
@@ -231,7 +241,7 @@ impl ElementJob<'_> {
         mut vals: impl Accumulate,
     ) -> Result<f64, AssemblyError> {
         let nl = self.model.section.layers.len();
-        let (ck, cd) = self.tangent.map_or((0.0, 0.0), |w| (w.ck, w.cd));
+        let (ck, cd, symmetric) = self.tangent.map_or((0.0, 0.0, false), |w| (w.ck, w.cd, w.symmetric));
         let want_h = self.tangent.is_some();
         let mut energy = 0.0;
         for e in elements {
@@ -245,7 +255,7 @@ impl ElementJob<'_> {
                 }
             }
             let slot = (e - start) * nl;
-            let req = EvalRequest { q: &q, qd: &qd, ck, cd, want_tangent: want_h };
+            let req = EvalRequest { q: &q, qd: &qd, ck, cd, want_tangent: want_h, symmetric };
             evaluate(&self.model.elements[e], &req, ws, &mut eas[slot..slot + nl], out)
                 .map_err(|error| AssemblyError::Element { element: e, error })?;
             energy += out.energy;
@@ -569,9 +579,9 @@ impl Assembly {
         let want_h = tangent.is_some();
         let (ck, cd) = tangent.map_or((0.0, 0.0), |w| (w.ck, w.cd));
         f.fill(0.0);
-        if want_h {
+        if let Some(w) = tangent {
             self.vals.fill(0.0);
-            self.symmetric = model.section.damping == 0.0;
+            self.symmetric = model.section.damping == 0.0 || w.symmetric;
         }
         let nel = model.elements.len();
         let threads = self.threads_for(nel);
@@ -632,7 +642,7 @@ impl Assembly {
                     q[j][d] = x[g[3 * j + d]];
                 }
             }
-            let req = EvalRequest { q: &q, qd: &zero, ck: 1.0, cd: 0.0, want_tangent: true };
+            let req = EvalRequest { q: &q, qd: &zero, ck: 1.0, cd: 0.0, want_tangent: true, symmetric: false };
             evaluate(&model.elements[e], &req, &mut self.ws, &mut eas[e * nl..(e + 1) * nl], &mut self.out)
                 .map_err(|error| AssemblyError::Element { element: e, error })?;
             for a in 0..24 {

@@ -113,19 +113,17 @@ fn plate_system(
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];
     let mut eas = vec![[0.0; 5]; model.elements.len()];
-    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).unwrap();
+    asm.internal(&model, (&x, &v), Some(ancf_shell::assembly::TangentWeights::STIFFNESS), &mut eas, &mut f).unwrap();
     lin.factorize(&asm.vals, true).unwrap();
     (model, asm, lin, [x, v, f], eas)
 }
-
-const STIFFNESS: ancf_shell::assembly::TangentWeights = ancf_shell::assembly::TangentWeights { ck: 1.0, cd: 0.0 };
 
 #[test]
 fn factorization_and_solve_allocate_nothing() {
     let (model, mut asm, mut lin, [x, v, mut f], mut eas) = plate_system(&[], 1);
     let mut rhs = vec![1.0; asm.n];
     let a0 = allocs();
-    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).unwrap();
+    asm.internal(&model, (&x, &v), Some(ancf_shell::assembly::TangentWeights::STIFFNESS), &mut eas, &mut f).unwrap();
     let a1 = allocs();
     lin.factorize(&asm.vals, true).unwrap();
     let a2 = allocs();

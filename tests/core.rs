@@ -44,11 +44,12 @@ fn residual(model: &Model, asm: &mut Assembly, x: &[f64], v: &[f64], ck: f64, cd
     let mut fi = vec![0.0; n];
     let mut fe = vec![0.0; n];
     let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
-    asm.internal(model, (x, v), want.then_some(TangentWeights { ck, cd }), &mut eas, &mut fi).unwrap();
+    asm.internal(model, (x, v), want.then_some(TangentWeights { ck, cd, symmetric: false }), &mut eas, &mut fi)
+        .unwrap();
     asm.external(
         model,
         &LoadPoint { t: 0.0, x, inputs: &[], load_factor: 1.0 },
-        want.then_some(TangentWeights { ck, cd }),
+        want.then_some(TangentWeights { ck, cd, symmetric: false }),
         &mut fe,
     )
     .unwrap();
@@ -357,7 +358,8 @@ fn threaded_element_loop_matches_serial() {
         let v = vec![0.1; x.len()];
         let mut f = vec![0.0; x.len()];
         let mut eas = vec![[0.0; 5]; model.elements.len()];
-        asm.internal(&model, (&x, &v), Some(TangentWeights { ck: 1.0, cd: 0.5 }), &mut eas, &mut f).unwrap();
+        asm.internal(&model, (&x, &v), Some(TangentWeights { ck: 1.0, cd: 0.5, symmetric: false }), &mut eas, &mut f)
+            .unwrap();
         results.push((f, asm.vals.clone(), eas));
     }
     let a = &results[0];

@@ -57,10 +57,14 @@ impl Coefficients {
         Coefficients { h, alpha, gamma: 0.5 - alpha, beta: 0.25 * (1.0 - alpha) * (1.0 - alpha), t1: t + h }
     }
 
-    /// Weights of K and D in the Newton matrix.
-    fn tangent(&self) -> TangentWeights {
+    /// Weights of K and D in the Newton matrix (`symmetric`: the symmetric tangent).
+    fn tangent(&self, symmetric: bool) -> TangentWeights {
         let h = self.h;
-        TangentWeights { ck: (1.0 + self.alpha) * self.beta * h * h, cd: (1.0 + self.alpha) * self.gamma * h }
+        TangentWeights {
+            ck: (1.0 + self.alpha) * self.beta * h * h,
+            cd: (1.0 + self.alpha) * self.gamma * h,
+            symmetric,
+        }
     }
 
     /// Newmark position of coordinate `g` from the old state and the new acceleration.
@@ -410,7 +414,7 @@ impl NewtonSystem for StepSystem<'_, '_> {
             }
             n.v1[g] = c.velocity(s, n.a1[g], g);
         }
-        let tangent = matrix.then(|| c.tangent());
+        let tangent = matrix.then(|| c.tangent(self.settings.tangent == TangentKind::Symmetric));
         let f = &mut *self.forces;
         s.strain_energy = self.problem.internal((&n.x1, &n.v1), tangent, &mut s.eas, &mut f.fi)?;
         let at = LoadPoint { t: c.t1, x: &n.x1, inputs: &n.inputs1, load_factor: 1.0 };

@@ -93,7 +93,7 @@ impl Pencil {
         let ndof = x.len();
         let zero = vec![0.0; ndof];
         let mut f = vec![0.0; ndof];
-        let w = Some(TangentWeights { ck: 1.0, cd: 0.0 });
+        let w = Some(TangentWeights::STIFFNESS);
         problem.internal((x, &zero), w, eas, &mut f).map_err(|e| ModalError::Assembly(e.to_string()))?;
         let inputs = vec![0.0; problem.model.inputs.len()];
         let at = LoadPoint { t: 0.0, x, inputs: &inputs, load_factor };

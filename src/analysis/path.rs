@@ -262,7 +262,7 @@ impl NewtonSystem for PathSystem<'_, '_> {
     fn residual(&mut self, matrix: bool, rhs: &mut [f64]) -> Result<f64, AttemptError> {
         let s = &mut *self.state;
         let f = &mut *self.forces;
-        let tangent = matrix.then_some(TangentWeights { ck: 1.0, cd: 0.0 });
+        let tangent = matrix.then_some(TangentWeights::STIFFNESS);
         s.strain_energy = self.problem.internal((&s.x, self.zero_v), tangent, &mut s.eas, &mut f.fi)?;
         let lambda = self.path.lambda;
         let at = LoadPoint { t: 0.0, x: &s.x, inputs: &s.inputs, load_factor: lambda };

@@ -248,7 +248,7 @@ impl NewtonSystem for LinearSystem<'_, '_> {
     fn residual(&mut self, matrix: bool, rhs: &mut [f64]) -> Result<f64, AttemptError> {
         let s = &mut *self.state;
         let f = &mut *self.forces;
-        let tangent = matrix.then_some(TangentWeights { ck: 1.0, cd: 0.0 });
+        let tangent = matrix.then_some(TangentWeights::STIFFNESS);
         s.strain_energy = self.problem.internal((&s.x, self.zero_v), tangent, &mut s.eas, &mut f.fi)?;
         // dead loads in their reference directions: no load stiffness
         let at = LoadPoint { t: 0.0, x: &s.x, inputs: &s.inputs, load_factor: 1.0 };
@@ -301,7 +301,7 @@ impl NewtonSystem for IncrementSystem<'_, '_> {
     fn residual(&mut self, matrix: bool, rhs: &mut [f64]) -> Result<f64, AttemptError> {
         let s = &mut *self.state;
         let f = &mut *self.forces;
-        let tangent = matrix.then_some(TangentWeights { ck: 1.0, cd: 0.0 });
+        let tangent = matrix.then_some(TangentWeights::STIFFNESS);
         s.strain_energy = self.problem.internal((&s.x, self.zero_v), tangent, &mut s.eas, &mut f.fi)?;
         let at = LoadPoint { t: 0.0, x: &s.x, inputs: &s.inputs, load_factor: self.lambda };
         self.problem.external(&at, tangent, &mut f.fe)?;

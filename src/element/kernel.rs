@@ -214,6 +214,9 @@ pub struct EvalRequest<'a> {
     pub cd: f64,
     /// Whether `out.h = ck K + cd D` is computed (else only forces).
     pub want_tangent: bool,
+    /// With damping: the symmetric tangent, without the term `ck alpha_d B^T C B(qd)` (the
+    /// damping stress's dependence on q through the strain rate), so that `out.h` is symmetric.
+    pub symmetric: bool,
 }
 
 /// Evaluates the element as `req` asks (forces always, the weighted tangent on request).
@@ -617,7 +620,7 @@ struct ElementData {
 impl ElementData {
     #[inline(always)]
     fn new(er: &ElementRef, req: &EvalRequest) -> ElementData {
-        let EvalRequest { q, qd, ck, cd, want_tangent: want_h } = *req;
+        let EvalRequest { q, qd, ck, cd, want_tangent: want_h, symmetric } = *req;
         let ad = er.damping;
         let damped = ad != 0.0;
         let ans = er.remedies.ans;
@@ -651,7 +654,7 @@ impl ElementData {
         // The damped tangent is B(q)^T C B(qbar), qbar = fsym q + ck ad qd (B is linear in its field).
         let kd = ck * ad;
         let mut qbar = [[0.0; 3]; 8];
-        let rows_bar = if want_h && damped {
+        let rows_bar = if want_h && damped && !symmetric {
             for j in 0..8 {
                 for d in 0..3 {
                     qbar[j][d] = fsym * q[j][d] + kd * qd[j][d];
@@ -680,14 +683,14 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    let EvalRequest { qd, ck, want_tangent: want_h, .. } = *req;
+    let EvalRequest { qd, ck, want_tangent: want_h, symmetric, .. } = *req;
     let ad = er.damping;
     let damped = ad != 0.0;
     let ans = er.remedies.ans;
     let eas = er.remedies.eas;
     let ElementData { u, samples, rows_q, rate_z, rate_s, rows_bar, fsym, kd } = ElementData::new(er, req);
     // symmetric (upper chunks + mirror) unless the velocity term makes it non-symmetric
-    let sym = !damped;
+    let sym = !damped || symmetric;
 
     out.f = [0.0; 24];
     out.energy = 0.0;

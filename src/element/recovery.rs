@@ -182,7 +182,7 @@ mod tests {
         let mut ws = Workspace::new(er.points.len());
         let mut alpha = vec![[0.0; 5]; er.layers];
         let mut out = ElementOutput::default();
-        let req = EvalRequest { q, qd: &[[0.0; 3]; 8], ck: 1.0, cd: 0.0, want_tangent: false };
+        let req = EvalRequest { q, qd: &[[0.0; 3]; 8], ck: 1.0, cd: 0.0, want_tangent: false, symmetric: false };
         evaluate(er, &req, &mut ws, &mut alpha, &mut out).unwrap();
         (out.energy, alpha)
     }

@@ -53,11 +53,51 @@ fn velocity() -> [V3; 8] {
 }
 
 fn eval(er: &ElementRef, q: &[V3; 8], qd: &[V3; 8], ck: f64, cd: f64) -> ElementOutput {
+    eval_request(er, &EvalRequest { q, qd, ck, cd, want_tangent: true, symmetric: false })
+}
+
+fn eval_request(er: &ElementRef, req: &EvalRequest) -> ElementOutput {
     let mut ws = Workspace::new(er.points.len());
     let mut alpha = vec![[0.0; 5]; er.layers];
     let mut out = ElementOutput::default();
-    evaluate(er, &EvalRequest { q, qd, ck, cd, want_tangent: true }, &mut ws, &mut alpha, &mut out).unwrap();
+    evaluate(er, req, &mut ws, &mut alpha, &mut out).unwrap();
     out
+}
+
+/// The symmetric tangent of a damped element is symmetric as computed, has the exact tangent's
+/// forces, and differs from the exact tangent's symmetric part only by the term it leaves out,
+/// `ck alpha_d B^T C B(qd)` (and its EAS condensation), which is linear in the velocities: the
+/// difference vanishes at rest and doubles with them.
+#[test]
+fn symmetric_damped_tangent_leaves_out_only_the_rate_term() {
+    let q0 = curved_element();
+    let er = ElementRef::new(&q0, &two_layer_section(0.05), Quadrature::default(), Remedies::default()).unwrap();
+    let q = deformed(&q0);
+    // the difference from the exact tangent's symmetric part, and the tangent's size
+    let difference = |scale: f64| {
+        let qd: [V3; 8] = std::array::from_fn(|j| std::array::from_fn(|d| scale * velocity()[j][d]));
+        let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric: false };
+        let exact = eval_request(&er, &req);
+        let sym = eval_request(&er, &EvalRequest { symmetric: true, ..req });
+        assert_eq!(exact.f, sym.f, "the force does not depend on the tangent asked for");
+        let mut d = [[0.0; 24]; 24];
+        for i in 0..24 {
+            for j in 0..24 {
+                assert_eq!(sym.h[i][j], sym.h[j][i], "symmetric as computed");
+                d[i][j] = sym.h[i][j] - 0.5 * (exact.h[i][j] + exact.h[j][i]);
+            }
+        }
+        (d, exact.h.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs())))
+    };
+    let (d0, size) = difference(0.0);
+    assert!(d0.iter().flatten().all(|v| v.abs() <= 1e-12 * size), "at rest both are the same");
+    let (d1, _) = difference(1.0);
+    let (d2, _) = difference(2.0);
+    let n1 = d1.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(n1 > 1e-6 * size, "the left-out term is there: {n1:e} of {size:e}");
+    for (a, b) in d1.iter().flatten().zip(d2.iter().flatten()) {
+        assert!((b - 2.0 * a).abs() <= 1e-9 * n1, "linear in the velocities: {b:e} against 2 x {a:e}");
+    }
 }
 
 fn perturb(q: &[V3; 8], col: usize, h: f64) -> [V3; 8] {
@@ -232,29 +272,31 @@ fn kernel_copies_agree() {
             Section { layers: vec![two_layer_section(damping).layers[0].clone()], damping },
         ] {
             let er = ElementRef::new(&q0, &section, Quadrature::default(), Remedies::default()).unwrap();
-            let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true };
-            let run = |f: KernelCopy| {
-                let (mut ws, mut alpha, mut out) =
-                    (Workspace::new(er.points.len()), vec![[0.0; 5]; er.layers], ElementOutput::default());
-                f(&er, &req, &mut ws, &mut alpha, &mut out).unwrap();
-                out
-            };
-            let portable = run(evaluate_impl::<false, 4>);
-            let scale = portable.h.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-            for other in [run(evaluate_impl::<true, 4>), run(evaluate_impl::<true, 8>)] {
-                let dh = portable
-                    .h
-                    .iter()
-                    .flatten()
-                    .zip(other.h.iter().flatten())
-                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                assert!(
+            for symmetric in [false, true] {
+                let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric };
+                let run = |f: KernelCopy| {
+                    let (mut ws, mut alpha, mut out) =
+                        (Workspace::new(er.points.len()), vec![[0.0; 5]; er.layers], ElementOutput::default());
+                    f(&er, &req, &mut ws, &mut alpha, &mut out).unwrap();
+                    out
+                };
+                let portable = run(evaluate_impl::<false, 4>);
+                let scale = portable.h.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+                for other in [run(evaluate_impl::<true, 4>), run(evaluate_impl::<true, 8>)] {
+                    let dh = portable
+                        .h
+                        .iter()
+                        .flatten()
+                        .zip(other.h.iter().flatten())
+                        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                    assert!(
                     dh <= 1e-12 * scale,
-                    "tangent copies differ by {dh:e} of {scale:e} (damping {damping}, {} layers)",
+                    "tangent copies differ by {dh:e} of {scale:e} (damping {damping}, {} layers, symmetric {symmetric})",
                     er.layers
                 );
-                for (a, b) in portable.f.iter().zip(&other.f) {
-                    assert!((a - b).abs() <= 1e-12 * portable.f.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+                    for (a, b) in portable.f.iter().zip(&other.f) {
+                        assert!((a - b).abs() <= 1e-12 * portable.f.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+                    }
                 }
             }
         }

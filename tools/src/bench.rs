@@ -63,23 +63,23 @@ fn element(layers: usize, damping: f64) -> (ElementRef, [V3; 8], [V3; 8]) {
     (er, q, qd)
 }
 
-/// Microseconds of thread CPU time per element call: (force only, force + tangent) for
-/// `layers` plies.
-pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) -> ((f64, f64, f64), (f64, f64, f64)) {
+/// Microseconds of thread CPU time per element call for `layers` plies: force only, force +
+/// exact tangent, force + symmetric tangent (the same computation when undamped).
+pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) -> [(f64, f64, f64); 3] {
     let (er, q, qd) = element(layers, damping);
     let mut ws = Workspace::new(er.points.len());
     // as in a run: the strain energy only when an output asks for it
     ws.want_energy = false;
     let mut alpha = vec![[0.0; 5]; layers];
     let mut out = Box::<ElementOutput>::default();
-    let mut run = |want_h: bool| {
+    let mut run = |want_h: bool, symmetric: bool| {
         let mut times = Vec::new();
         for r in 0..repeats + 1 {
             let t0 = thread_cpu_seconds();
             for _ in 0..calls {
                 evaluate(
                     &er,
-                    &EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.01, want_tangent: want_h },
+                    &EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.01, want_tangent: want_h, symmetric },
                     &mut ws,
                     &mut alpha,
                     &mut out,
@@ -93,14 +93,13 @@ pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) 
         }
         stats(times)
     };
-    (run(false), run(true))
+    [run(false, false), run(true, false), run(true, true)]
 }
 
 use ancf_shell::assembly::{Assembly, TangentWeights};
 use ancf_shell::linsolve::Method;
 
 /// The stiffness tangent alone.
-const STIFFNESS: TangentWeights = TangentWeights { ck: 1.0, cd: 0.0 };
 use ancf_shell::linsolve::LinearSolver;
 use ancf_shell::model::Model;
 use ancf_shell::scene::Scene;
@@ -197,7 +196,7 @@ impl PlateSystem {
         let v = vec![0.0; x.len()];
         let mut f = vec![0.0; x.len()];
         let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
-        asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+        asm.internal(&model, (&x, &v), Some(TangentWeights::STIFFNESS), &mut eas, &mut f).expect("assembly");
         lin.factorize(&asm.vals, true).expect("factorization");
         PlateSystem { model, asm, lin, x, v, f, eas }
     }
@@ -216,7 +215,7 @@ pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64,
         // thread CPU time with one thread (robust to machine load); wall time with more
         let clock = |threads: usize| if threads == 1 { thread_cpu_seconds() } else { wall_seconds() };
         let t0 = clock(threads);
-        asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+        asm.internal(&model, (&x, &v), Some(TangentWeights::STIFFNESS), &mut eas, &mut f).expect("assembly");
         te.push(clock(threads) - t0);
         let t1 = thread_cpu_seconds();
         lin.factorize(&asm.vals, true).expect("factorization");
@@ -240,7 +239,7 @@ pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 3]) {
     let v = vec![0.0; x.len()];
     let mut f = vec![0.0; x.len()];
     let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
-    asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+    asm.internal(&model, (&x, &v), Some(TangentWeights::STIFFNESS), &mut eas, &mut f).expect("assembly");
     let methods = [Method::Dense, Method::Supernodal, Method::Simplicial];
     let mut solvers: Vec<LinearSolver> = methods
         .iter()
@@ -382,7 +381,7 @@ pub fn threads_timing(n: usize, repeats: usize) -> (usize, f64, f64) {
         for k in [r % 2, 1 - r % 2] {
             asm.threads = k + 1;
             let mut one = || {
-                asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+                asm.internal(&model, (&x, &v), Some(TangentWeights::STIFFNESS), &mut eas, &mut f).expect("assembly");
             };
             let t = wall_of(calls, &mut one);
             if r > 0 {
@@ -405,7 +404,7 @@ pub fn iteration_threads(n: usize, repeats: usize) -> (usize, f64, f64) {
             asm.threads = k + 1;
             lin.set_threads(k + 1);
             let mut one = || {
-                asm.internal(&model, (&x, &v), Some(STIFFNESS), &mut eas, &mut f).expect("assembly");
+                asm.internal(&model, (&x, &v), Some(TangentWeights::STIFFNESS), &mut eas, &mut f).expect("assembly");
                 lin.factorize(&asm.vals, true).expect("factorization");
                 let mut rhs: Vec<f64> = model.free.iter().map(|&g| 1.0 + f[g]).collect();
                 lin.solve(&mut rhs).expect("solve");

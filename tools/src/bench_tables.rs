@@ -39,15 +39,14 @@ pub fn cli(args: &[String]) -> Result<(), String> {
 pub fn kernels(args: &[String]) -> Result<(), String> {
     let calls = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(20000);
     let repeats = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(7);
-    println!("| layers | damping | force (us/element) | force + tangent (us/element) |");
-    println!("|---|---|---|---|");
+    println!("| layers | damping | force (us/element) | force + tangent (us/element) | force + symmetric tangent (us/element) |");
+    println!("|---|---|---|---|---|");
+    let cell = |t: (f64, f64, f64)| format!("{:.2} (min {:.2}, max {:.2})", t.0, t.1, t.2);
     for layers in [1, 2] {
         for damping in [0.0, 0.05] {
-            let (f, k) = kernel_timing(layers, damping, calls, repeats);
-            println!(
-                "| {layers} | {damping} | {:.2} (min {:.2}, max {:.2}) | {:.2} (min {:.2}, max {:.2}) |",
-                f.0, f.1, f.2, k.0, k.1, k.2
-            );
+            let [f, k, ks] = kernel_timing(layers, damping, calls, repeats);
+            let sym = if damping == 0.0 { "(the same)".to_string() } else { cell(ks) };
+            println!("| {layers} | {damping} | {} | {} | {sym} |", cell(f), cell(k));
         }
     }
     Ok(())
