@@ -87,7 +87,7 @@ struct BenchArgs {
     #[arg(value_enum, default_value_t = Bench::Kernels)]
     what: Bench,
     /// Arguments of the benchmark (kernels: calls and repeats, e.g. `200 1`; scaling: sizes and threads, e.g. `8,16,32 1`; linear: sizes;
-    /// threads: element-loop sizes and iteration sizes, e.g. `4,8,16 16,32`; ordering: sizes).
+    /// threads: element-loop sizes and iteration sizes, e.g. `4,8,16 16,32`; ordering: sizes; memory: sizes and damping, e.g. `16,32 0.05`).
     #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
     args: Vec<String>,
 }
@@ -105,6 +105,10 @@ enum Bench {
     Accuracy,
     Fmu,
     FmuSteps,
+    Memory,
+    /// One size of `memory`, in its own process (what `memory` runs).
+    #[value(hide = true)]
+    MemoryOne,
 }
 
 /// Measurement overrides of the tools (never read by the library): `ANCF_KERNEL_SIMD=0|1|2`

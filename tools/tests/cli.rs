@@ -45,6 +45,34 @@ fn usage_errors_exit_with_2() {
     }
 }
 
+/// Every benchmark the README and BENCHMARKS.md name is one the command line takes; the memory
+/// table runs each size in a child process of the same executable.
+#[test]
+fn bench_takes_every_benchmark() {
+    let o = cli(&["bench", "--help"]);
+    for b in [
+        "kernels",
+        "strip",
+        "scaling",
+        "linear",
+        "threads",
+        "ordering",
+        "cases",
+        "accuracy",
+        "fmu",
+        "fmu-steps",
+        "memory",
+    ] {
+        assert!(stdout(&o).contains(b), "{b} missing from\n{}", stdout(&o));
+    }
+    let o = cli(&["bench", "memory", "2,4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let rows: Vec<&str> = out.lines().filter(|l| l.starts_with("| 2x2 |") || l.starts_with("| 4x4 |")).collect();
+    assert_eq!(rows.len(), 2, "one row per size:\n{out}");
+    assert!(rows.iter().all(|r| r.trim_end().ends_with("| true |")), "both solved:\n{out}");
+}
+
 #[test]
 fn completions_for_the_shells() {
     for shell in ["bash", "zsh", "fish"] {
