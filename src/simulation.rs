@@ -280,7 +280,7 @@ impl Simulation {
 
 /// Whether the Newton matrix is unsymmetric by construction, so that the LU factorization
 /// will be used: Kelvin-Voigt damping or follower loads (moments, pressure), unless a dynamic
-/// analysis asks for the symmetric part.
+/// analysis asks for the symmetric tangent.
 fn tangent_unsymmetric(model: &Model) -> bool {
     let follower = model.loads.iter().any(|l| matches!(l, Load::NodalMoment { .. } | Load::Pressure { .. }));
     let unsymmetric = model.section.damping != 0.0 || follower;

@@ -58,7 +58,8 @@ pub enum InitialAcceleration {
 pub enum TangentKind {
     /// The exact derivative (unsymmetric with damping or follower loads: LU).
     Exact,
-    /// Its symmetric part (Cholesky).
+    /// A symmetric approximation (Cholesky): the damping term without the strain rate's
+    /// position derivative, the symmetric part of follower loads' tangents.
     Symmetric,
 }
 

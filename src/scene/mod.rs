@@ -613,7 +613,9 @@ pub enum TangentKind {
     /// The exact derivative (unsymmetric with damping or follower loads: GMRES on the
     /// symmetric part's Cholesky factor, or LU; see `unsymmetric_solver`).
     Exact,
-    /// Its symmetric part (Cholesky); exact when the problem is symmetric.
+    /// A symmetric Newton matrix (Cholesky): the damping term without the strain rate's
+    /// position derivative, the symmetric part of follower loads' tangents; exact when the
+    /// problem is symmetric.
     Symmetric,
 }
 
@@ -676,8 +678,8 @@ fn def_jac() -> JacobianUpdate {
 fn def_a0() -> InitialAcceleration {
     InitialAcceleration::Consistent
 }
-/// The symmetric part: on damped models it costs a few more Newton iterations than the exact
-/// tangent and much less per iteration (BENCHMARKS.md, "Damped models").
+/// The symmetric tangent: on damped models it costs 1-5 % more Newton iterations than the
+/// exact tangent and much less per iteration (BENCHMARKS.md, "Damped models").
 fn def_tangent() -> TangentKind {
     TangentKind::Symmetric
 }
