@@ -134,6 +134,9 @@ impl Newton {
         let max = settings.max_iterations;
         let have_matrix = settings.reuse_kept && self.kept == Some(settings.matrix_key);
         stats.last_residuals.clear();
+        // room for every residual of the solve at once (max is at most 1000), so that a solve
+        // taking more iterations than any before it does not allocate
+        stats.last_residuals.reserve(max + 1);
         for it in 0..=max {
             if it == max && !S::RESIDUAL_TEST {
                 break;
