@@ -59,6 +59,10 @@ fn iso_plate_matches_golden_history() {
     assert!(first < 2e-7, "first steps {first}");
     assert!(whole < 6e-4, "whole record {whole}");
     assert!(end < 6e-4, "tip z at 4 s {last}");
+    // alpha 0 leaves the accelerations flipping from step to step, which the HHT predictor
+    // follows: 2.03 iterations per step measured (4.35 when every step started from a_n)
+    let per_step = sim.stats.newton_iterations as f64 / sim.stats.steps as f64;
+    assert!(per_step < 2.5, "{per_step} Newton iterations per step");
 }
 
 #[test]

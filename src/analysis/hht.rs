@@ -31,6 +31,10 @@ pub(crate) struct Hht {
     forces: Forces,
     /// The step's iterates: coordinates, velocities, accelerations (all coordinates).
     next: Iterate,
+    /// Whether the last step tried started from the period-two extrapolation (see
+    /// [`Hht::predict`]), and whether the next one must start from a_n instead.
+    period_two_used: bool,
+    constant_guess: bool,
 }
 
 /// The new coordinates, velocities and accelerations of a step.
@@ -103,6 +107,8 @@ impl Hht {
                 a1: try_vec(ndof, 0.0, what)?,
                 inputs1: try_copy(&template.inputs, what)?,
             },
+            period_two_used: false,
+            constant_guess: false,
         })
     }
 
@@ -188,6 +194,13 @@ impl Hht {
         loop {
             self.backup.clone_from(cx.state);
             let mut result = self.try_step(cx, h);
+            if result.is_err() && self.period_two_used {
+                // the period-two guess may have led Newton astray: retry once from a_n
+                cx.state.clone_from(&self.backup);
+                self.constant_guess = true;
+                result = self.try_step(cx, h);
+                self.constant_guess = false;
+            }
             if result.is_err() && reuse && cx.newton.has_kept() {
                 // the kept matrix may be too old: retry once with a fresh one
                 cx.state.clone_from(&self.backup);
@@ -307,12 +320,26 @@ impl Hht {
         s.response_scale
     }
 
-    /// The predictor: a1 = a, the inputs at the step's end (every input moves linearly from
-    /// `inputs_prev` to `inputs` across the `advance` interval), prescribed coordinates from
-    /// their motion and the accelerations that reach them.
+    /// The predictor: a1 = a, or the period-two extrapolation a_{n-1} + (a - a_{n-2}) when it
+    /// predicted the last step better (see [`Hht::remember`]; a step that fails from it is
+    /// retried from a1 = a before it is cut back); the inputs at the step's end
+    /// (every input moves linearly from `inputs_prev` to `inputs` across the `advance`
+    /// interval), prescribed coordinates from their motion and the accelerations that reach them.
     fn predict(&mut self, problem: &Problem, s: &State, c: &Coefficients) {
         let n = &mut self.next;
         n.a1.copy_from_slice(&s.a);
+        // not with error control, whose steps change and whose measured errors it moved
+        self.period_two_used = !self.constant_guess
+            && self.settings.integrator.error_control.is_none()
+            && s.period_two
+            && s.past_steps == 2
+            && same_step(s.past_h, c.h);
+        if self.period_two_used {
+            let [p1, p2] = &s.past_a;
+            for &g in problem.free() {
+                n.a1[g] = p1[g] + (s.a[g] - p2[g]);
+            }
+        }
         n.x1.copy_from_slice(&s.x);
         let (ta, span) = self.hold;
         let f = if span > 0.0 { ((c.t1 - ta) / span).clamp(0.0, 1.0) } else { 1.0 };
@@ -368,6 +395,7 @@ impl Hht {
     /// The new state from the converged accelerations, and its forces when the outputs or the
     /// next step need them.
     fn finish_step(&mut self, cx: &mut Context, c: &Coefficients) -> Result<(), AttemptError> {
+        Self::remember(cx.state, &self.next.a1, cx.problem.free(), c.h);
         let n = &mut self.next;
         for (g, dof) in cx.problem.dofs().iter().enumerate() {
             if matches!(dof, Dof::Free(_)) {
@@ -387,6 +415,41 @@ impl Hht {
         }
         Ok(())
     }
+}
+
+impl Hht {
+    /// Keeps the accelerations a_n of the state `s` that the step of size `h` to `a1` leaves,
+    /// and whether `a1` was closer (over the free coordinates `free`) to the period-two
+    /// extrapolation a_{n-1} + (a_n - a_{n-2}) than to a_n. With alpha = 0 the trapezoidal rule
+    /// does not damp the highest modes, which a sudden load or a zero initial acceleration
+    /// excites: the accelerations then flip sign from step to step (on the Chrono-compatible
+    /// Iso plate by about 130 m/s^2 at every step), and a_n is a poor first guess. A step of
+    /// another size starts the history anew. Allocates nothing.
+    fn remember(s: &mut State, a1: &[f64], free: &[usize], h: f64) {
+        if !same_step(s.past_h, h) {
+            s.past_steps = 0;
+            s.past_h = h;
+        }
+        if s.past_steps == 2 {
+            let [p1, p2] = &s.past_a;
+            let (mut constant, mut period_two) = (0.0, 0.0);
+            for &g in free {
+                constant += (a1[g] - s.a[g]).powi(2);
+                period_two += (a1[g] - (p1[g] + (s.a[g] - p2[g]))).powi(2);
+            }
+            s.period_two = period_two < constant;
+        } else {
+            s.period_two = false;
+        }
+        s.past_a.swap(0, 1);
+        s.past_a[0].copy_from_slice(&s.a);
+        s.past_steps = (s.past_steps + 1).min(2);
+    }
+}
+
+/// Whether two step sizes (s) are the same step (up to the rounding of the step's end time).
+fn same_step(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * b.abs()
 }
 
 /// One step's nonlinear system in the new accelerations.

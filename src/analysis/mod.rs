@@ -50,6 +50,15 @@ pub struct State {
     /// far over the free position coordinates (m), the scale the error tolerance is relative
     /// to. Zero without error control.
     pub response_scale: f64,
+    /// The accelerations of the two steps before the current one (a_{n-1}, a_{n-2}), all
+    /// coordinates, for the HHT predictor: `past_steps` of them (0 to 2) were taken with the
+    /// step `past_h` (s) that the current one was.
+    pub past_a: [Vec<f64>; 2],
+    pub past_steps: usize,
+    pub past_h: f64,
+    /// Whether the last step's accelerations were closer to the period-two extrapolation
+    /// a_{n-1} + (a_n - a_{n-2}) of the ones before it than to a_n (the HHT predictor).
+    pub period_two: bool,
 }
 
 impl Clone for State {
@@ -75,6 +84,11 @@ impl Clone for State {
         self.h_next = o.h_next;
         self.good_steps = o.good_steps;
         self.response_scale = o.response_scale;
+        self.past_a[0].clone_from(&o.past_a[0]);
+        self.past_a[1].clone_from(&o.past_a[1]);
+        self.past_steps = o.past_steps;
+        self.past_h = o.past_h;
+        self.period_two = o.period_two;
     }
 }
 
@@ -102,6 +116,10 @@ impl State {
             h_next: h0,
             good_steps: 0,
             response_scale: 0.0,
+            past_a: [try_vec(ndof, 0.0, what)?, try_vec(ndof, 0.0, what)?],
+            past_steps: 0,
+            past_h: 0.0,
+            period_two: false,
         })
     }
 
@@ -117,6 +135,7 @@ impl State {
             reactions: try_copy(&self.reactions, what)?,
             inputs: self.inputs.clone(),
             inputs_prev: self.inputs_prev.clone(),
+            past_a: [try_copy(&self.past_a[0], what)?, try_copy(&self.past_a[1], what)?],
             ..*self
         })
     }

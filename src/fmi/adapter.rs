@@ -765,7 +765,8 @@ impl Adapter {
             && st.prev_force.len() == s0.prev_force.len()
             && st.reactions.len() == s0.reactions.len()
             && st.inputs.len() == s0.inputs.len()
-            && st.inputs_prev.len() == s0.inputs_prev.len();
+            && st.inputs_prev.len() == s0.inputs_prev.len()
+            && st.past_a.iter().zip(&s0.past_a).all(|(a, b)| a.len() == b.len());
         if !fits {
             self.sim = None;
             return Err("fmi2SetFMUstate: the FMU state does not fit this model (vector sizes)".into());

@@ -17,7 +17,7 @@ use super::machine::Mode;
 use crate::simulation::State;
 
 pub const MAGIC: &[u8; 12] = b"ANCFSHELLFMU";
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// The largest step or iteration count a state may hold.
 const MAX_COUNT: u64 = 1 << 53;
 
@@ -166,6 +166,11 @@ fn put_sim(w: &mut W, ss: &SimSnapshot) {
     w.f64(st.h_next);
     w.u64(st.good_steps as u64);
     w.f64(st.response_scale);
+    w.vec(&st.past_a[0]);
+    w.vec(&st.past_a[1]);
+    w.u64(st.past_steps as u64);
+    w.f64(st.past_h);
+    w.u8(u8::from(st.period_two));
     for c in ss.counters {
         w.u64(c);
     }
@@ -226,6 +231,10 @@ fn get_sim(r: &mut Rd) -> Result<SimSnapshot, String> {
     let h_next = r.f64()?;
     let good_steps = r.u64()?;
     let response_scale = r.f64()?;
+    let past_a = [r.vec()?, r.vec()?];
+    let past_steps = r.u64()?;
+    let past_h = r.f64()?;
+    let period_two = r.bool()?;
     let mut counters = [0u64; 6];
     for c in &mut counters {
         *c = r.u64()?;
@@ -235,6 +244,10 @@ fn get_sim(r: &mut Rd) -> Result<SimSnapshot, String> {
         return Err(format!("corrupted state: a step or iteration count above {MAX_COUNT}"));
     }
     let good_steps = good_steps as usize;
+    if past_steps > 2 {
+        return Err(format!("corrupted state: {past_steps} past steps (at most 2 are kept)"));
+    }
+    let past_steps = past_steps as usize;
     let state = State {
         t,
         x,
@@ -249,6 +262,10 @@ fn get_sim(r: &mut Rd) -> Result<SimSnapshot, String> {
         h_next,
         good_steps,
         response_scale,
+        past_a,
+        past_steps,
+        past_h,
+        period_two,
     };
     Ok(SimSnapshot { state, counters })
 }
@@ -282,12 +299,24 @@ fn check_run(run: &Run) -> Result<(), String> {
 /// The FMU never saves a non-finite simulation value (a step that produces one is rolled
 /// back): restored, it would give non-finite outputs with fmi2OK.
 fn check_sim(st: &State) -> Result<(), String> {
-    let ok = finite(&[st.t, st.strain_energy, st.h_next, st.response_scale])
-        && [&st.x, &st.v, &st.a, &st.prev_force, &st.reactions, &st.inputs, &st.inputs_prev].iter().all(|v| finite(v))
+    let ok = finite(&[st.t, st.strain_energy, st.h_next, st.response_scale, st.past_h])
+        && [
+            &st.x,
+            &st.v,
+            &st.a,
+            &st.prev_force,
+            &st.reactions,
+            &st.inputs,
+            &st.inputs_prev,
+            &st.past_a[0],
+            &st.past_a[1],
+        ]
+        .iter()
+        .all(|v| finite(v))
         && st.eas.iter().all(|e| finite(e));
     if !ok {
         return Err(
-            "corrupted state: non-finite simulation value (time, coordinates, forces, step size or response scale)"
+            "corrupted state: non-finite simulation value (time, coordinates, forces, step size, response scale or past accelerations)"
                 .into(),
         );
     }

@@ -17,9 +17,9 @@ const DOFS_PER_ELEMENT: u64 = 24 * WORD;
 /// bookkeeping).
 const ADJACENCY_PER_NODE: u64 = 256;
 /// Coordinate vectors of the simulation (all `6 n` coordinates): the state's x, v, a, force
-/// term and reactions; two rollback copies of it in the integrator; forces, iterates and
-/// buffers of the analysis; an FMU's step backup.
-const VECTORS_PER_COORDINATE: u64 = 28;
+/// term, reactions and two past accelerations; two rollback copies of it in the integrator;
+/// forces, iterates and buffers of the analysis; an FMU's step backup.
+const VECTORS_PER_COORDINATE: u64 = 36;
 /// State copies holding the EAS parameters (5 f64 per slot).
 const EAS_COPIES: u64 = 4;
 /// Buffers of fixed size: the element workspaces and outputs, the dense work of small systems,

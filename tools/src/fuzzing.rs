@@ -1455,8 +1455,17 @@ fn fields(p: &[u8]) -> (Spans, Spans) {
         for _ in 0..2 {
             vector(&mut o, 1, &mut single, &mut elems); // inputs, inputs_prev
         }
-        for _ in 0..9 {
-            one(&mut o, 8, &mut single); // h_next, good_steps, response scale, 6 counters
+        for _ in 0..3 {
+            one(&mut o, 8, &mut single); // h_next, good_steps, response scale
+        }
+        for _ in 0..2 {
+            vector(&mut o, 1, &mut single, &mut elems); // past accelerations
+        }
+        one(&mut o, 8, &mut single); // past steps
+        one(&mut o, 8, &mut single); // past step size
+        one(&mut o, 1, &mut single); // period-two flag
+        for _ in 0..6 {
+            one(&mut o, 8, &mut single); // counters
         }
     }
     single.retain(|&(o, w)| o + w <= p.len());
