@@ -20,7 +20,7 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, LuSymbolicParams, NumericLu, SymbolicLu};
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::gmres::{GmresWork, Operator};
@@ -247,8 +247,9 @@ pub struct LinearStats {
 
 pub struct LinearSolver {
     n: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    /// The matrix pattern (CSC, both triangles), checked once: each factorization takes a
+    /// view of it without checking it again.
+    pattern: SymbolicSparseColMat<usize>,
     chol: Option<SymbolicCholesky<usize>>,
     l_vals: Vec<f64>,
     lu: Option<SymbolicLu<usize>>,
@@ -346,8 +347,13 @@ impl LinearSolver {
         let method = method.resolve(n);
         Ok(LinearSolver {
             n,
-            col_ptr: try_copy(col_ptr, "linear solver's pattern")?,
-            row_idx: try_copy(row_idx, "linear solver's pattern")?,
+            pattern: SymbolicSparseColMat::new_checked(
+                n,
+                n,
+                try_copy(col_ptr, "linear solver's pattern")?,
+                None,
+                try_copy(row_idx, "linear solver's pattern")?,
+            ),
             chol: None,
             l_vals: Vec::new(),
             lu: None,
@@ -406,7 +412,7 @@ impl LinearSolver {
         if self.split.is_none() {
             let built = match (&self.ordering, self.ordering_kept) {
                 (Some(Given { perm, split: Some(split), .. }), true) => {
-                    SplitCholesky::new(&self.col_ptr, &self.row_idx, perm, *split)
+                    SplitCholesky::new(self.pattern.col_ptr(), self.pattern.row_idx(), perm, *split)
                 }
                 _ => None,
             };
@@ -468,7 +474,7 @@ impl LinearSolver {
     fn llt_numeric(&mut self, vals: &[f64]) -> bool {
         let par = if self.cholesky_pool().is_some() { self.cholesky_par() } else { Par::Seq };
         let a = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
+            self.pattern.as_ref(),
             vals,
         );
         let sym = self.chol.as_ref().expect("analysed by cholesky_buffers");
@@ -544,7 +550,7 @@ impl LinearSolver {
                 if self.ordering_kept && self.split_wanted() && !self.split_unusable =>
             {
                 let ns = split.separator as u64;
-                6 * ns * ns + (self.row_idx.len() + self.n) as u64 / 2
+                6 * ns * ns + (self.pattern.row_idx().len() + self.n) as u64 / 2
             }
             _ => 0,
         }
@@ -569,7 +575,7 @@ impl LinearSolver {
             };
             let analyse = |ordering| {
                 factorize_symbolic_cholesky(self.symbolic(), Side::Lower, ordering, params)
-                    .map_err(|e| symbolic_error(e, "symbolic Cholesky factorization", self.row_idx.len()))
+                    .map_err(|e| symbolic_error(e, "symbolic Cholesky factorization", self.pattern.row_idx().len()))
             };
             let mut sym = analyse(SymmetricOrdering::Amd)?;
             // the given ordering where it fills less than the minimum degree
@@ -644,8 +650,8 @@ impl LinearSolver {
         for j in 0..n {
             let col = d.a.col_mut(j).try_as_col_major_mut().expect("contiguous column").as_slice_mut();
             col.fill(0.0);
-            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
-                col[self.row_idx[k]] = vals[k];
+            for k in self.pattern.col_ptr()[j]..self.pattern.col_ptr()[j + 1] {
+                col[self.pattern.row_idx()[k]] = vals[k];
             }
         }
     }
@@ -698,7 +704,7 @@ impl LinearSolver {
     }
 
     fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
-        SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
+        self.pattern.as_ref()
     }
 
     fn ensure_mem(&mut self, req: StackReq) -> Result<(), LinearError> {
@@ -750,7 +756,7 @@ impl LinearSolver {
     /// indefinite or the pattern is not structurally symmetric (LU then).
     fn factorize_krylov(&mut self, vals: &[f64]) -> Result<bool, LinearError> {
         if self.krylov.is_none() {
-            match Krylov::new(self.n, &self.col_ptr, &self.row_idx) {
+            match Krylov::new(self.n, self.pattern.col_ptr(), self.pattern.row_idx()) {
                 Ok(k) => self.krylov = Some(Box::new(k)),
                 Err(LinearError::Symbolic(_)) => {
                     self.krylov_unusable = true;
@@ -777,7 +783,7 @@ impl LinearSolver {
         let par = Par::Seq;
         self.lu_buffers()?;
         let a = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
+            self.pattern.as_ref(),
             vals,
         );
         let slu = self.lu.as_ref().unwrap();
@@ -800,7 +806,7 @@ impl LinearSolver {
         let params =
             LuSymbolicParams { supernodal_flop_ratio_threshold: self.supernodal_threshold(), ..Default::default() };
         let slu = factorize_symbolic_lu(self.symbolic(), params)
-            .map_err(|e| symbolic_error(e, "symbolic LU factorization", self.row_idx.len()))?;
+            .map_err(|e| symbolic_error(e, "symbolic LU factorization", self.pattern.row_idx().len()))?;
         let par = Par::Seq;
         let req = StackReq::any_of(&[
             slu.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
@@ -887,8 +893,8 @@ impl LinearSolver {
         let k = self.krylov.as_mut().expect("kept by factorize_krylov");
         k.b.copy_from_slice(rhs);
         let mut op = KrylovOp {
-            col_ptr: &self.col_ptr,
-            row_idx: &self.row_idx,
+            col_ptr: self.pattern.col_ptr(),
+            row_idx: self.pattern.row_idx(),
             vals: &k.a_vals,
             llt: LltRef::new(self.chol.as_ref().expect("analysed"), &self.l_vals),
             mem: &mut self.mem,
