@@ -1044,9 +1044,15 @@ def findings(ctx):
     ca = find(drows, family="chrono", n=4, dt=1e-3, reltol=1e-4, jac="once_per_step",
               extra={"initial_acceleration": "consistent"})
     if ca and ca["res"]["ok"] and c1:
-        out.append(f"α = 0 with a consistent a0 is a bad pair: the undamped high modes the sudden load excites "
-                   f"make Newton fail and the step controller cut back ({ca['res']['cutbacks']} cut-backs, "
-                   f"{sec(ca['wall'])} against {sec(c1['wall'])}). Use α < 0 (the default −0.05) with it.")
+        if ca["res"]["cutbacks"] > 10:
+            out.append(f"α = 0 with a consistent a0 is a bad pair: the undamped high modes the sudden load excites "
+                       f"make Newton fail and the step controller cut back ({ca['res']['cutbacks']} cut-backs, "
+                       f"{sec(ca['wall'])} against {sec(c1['wall'])}). Use α < 0 (the default −0.05) with it.")
+        else:
+            out.append(f"α = 0 with a consistent a0 runs as fast as with a0 = 0 ({ca['res']['cutbacks']} cut-backs, "
+                       f"{sec(ca['wall'])} against {sec(c1['wall'])}) and removes the start-up error "
+                       f"({pct(ca['e_time'])} against {pct(c1['e_time'])} vs time-converged): the HHT predictor "
+                       f"follows the undamped high modes the sudden load excites (docs/scene.md, \"Predictor\").")
     worst = None
     for dt in (5e-3, 1e-2):
         lo = find(drows, family="chrono", n=4, dt=dt, reltol=1e-2, jac="once_per_step", extra={})
