@@ -473,10 +473,7 @@ impl LinearSolver {
     /// matrix is not positive definite.
     fn llt_numeric(&mut self, vals: &[f64]) -> bool {
         let par = if self.cholesky_pool().is_some() { self.cholesky_par() } else { Par::Seq };
-        let a = SparseColMatRef::new(
-            self.pattern.as_ref(),
-            vals,
-        );
+        let a = SparseColMatRef::new(self.pattern.as_ref(), vals);
         let sym = self.chol.as_ref().expect("analysed by cholesky_buffers");
         let (l_vals, mem) = (&mut self.l_vals, &mut self.mem);
         let mut run = move || {
@@ -782,10 +779,7 @@ impl LinearSolver {
     fn factorize_lu(&mut self, vals: &[f64]) -> Result<(), LinearError> {
         let par = Par::Seq;
         self.lu_buffers()?;
-        let a = SparseColMatRef::new(
-            self.pattern.as_ref(),
-            vals,
-        );
+        let a = SparseColMatRef::new(self.pattern.as_ref(), vals);
         let slu = self.lu.as_ref().unwrap();
         let numeric =
             slu.factorize_numeric_lu::<f64>(&mut self.lu_num, a, par, MemStack::new(&mut self.mem), Default::default());
