@@ -379,23 +379,6 @@ fn element_dofs(model: &Model) -> Result<Vec<[usize; 24]>, AllocError> {
     Ok(elem_dofs)
 }
 
-/// Each node's neighbours: the nodes of the elements it belongs to, itself included, sorted
-/// (empty for a node of no element).
-fn node_neighbours(mesh: &crate::mesh::Mesh) -> Result<Vec<Vec<usize>>, AllocError> {
-    let mut adj: Vec<Vec<usize>> = try_with_capacity(mesh.num_nodes(), "node adjacency")?;
-    adj.resize_with(mesh.num_nodes(), Vec::new);
-    for el in &mesh.elements {
-        for &a in el {
-            adj[a].extend_from_slice(el);
-        }
-    }
-    for a in &mut adj {
-        a.sort_unstable();
-        a.dedup();
-    }
-    Ok(adj)
-}
-
 /// The rows of column `c` (free coordinate `g`): the free coordinates of the nodes that share
 /// an element with its node, ascending (the free numbering follows the global one); only the
 /// diagonal for a node of no element.
@@ -412,7 +395,7 @@ fn column_rows<'a>(model: &'a Model, adj: &'a [Vec<usize>], c: usize) -> impl It
 /// then filled into exactly sized buffers.
 fn pattern(model: &Model) -> Result<(Vec<usize>, Vec<usize>), AllocError> {
     let n = model.free.len();
-    let adj = node_neighbours(&model.mesh)?;
+    let adj = crate::mesh::node_neighbours(model.mesh.num_nodes(), &model.mesh.elements)?;
     let mut col_ptr = try_with_capacity(n + 1, "matrix pattern")?;
     col_ptr.push(0);
     for c in 0..n {

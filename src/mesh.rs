@@ -106,3 +106,20 @@ fn grid_quads(nx: usize, ny: usize) -> Result<Vec<[usize; 4]>, AllocError> {
     }
     Ok(el)
 }
+
+/// Each node's neighbours: the nodes of the elements it belongs to, itself included, sorted
+/// (empty for a node of no element). `num_nodes` nodes, quads `elements` by node index.
+pub(crate) fn node_neighbours(num_nodes: usize, elements: &[[usize; 4]]) -> Result<Vec<Vec<usize>>, AllocError> {
+    let mut adj: Vec<Vec<usize>> = try_with_capacity(num_nodes, "node adjacency")?;
+    adj.resize_with(num_nodes, Vec::new);
+    for el in elements {
+        for &a in el {
+            adj[a].extend_from_slice(el);
+        }
+    }
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+    }
+    Ok(adj)
+}

@@ -8,6 +8,8 @@
 
 use crate::linsolve::LinearSolver;
 use crate::math::V3;
+use crate::memory::AllocError;
+use crate::mesh::node_neighbours;
 use crate::model::Model;
 pub use crate::split_cholesky::Split;
 
@@ -19,42 +21,12 @@ pub const MIN_UNKNOWNS: usize = 5000;
 /// The node sets at which the dissection stops (their nodes keep the order they are in).
 const LEAF_NODES: usize = 2;
 
-/// The nodes around each node (sharing an element with it), as compressed rows.
-struct Adjacency {
-    start: Vec<usize>,
-    nodes: Vec<usize>,
-}
-
-impl Adjacency {
-    fn new(num_nodes: usize, elements: &[[usize; 4]]) -> Adjacency {
-        let mut lists: Vec<Vec<usize>> = vec![Vec::new(); num_nodes];
-        for e in elements {
-            for &a in e {
-                lists[a].extend(e.iter().copied().filter(|&b| b != a));
-            }
-        }
-        let mut start = Vec::with_capacity(num_nodes + 1);
-        let mut nodes = Vec::new();
-        start.push(0);
-        for mut l in lists {
-            l.sort_unstable();
-            l.dedup();
-            nodes.extend(l);
-            start.push(nodes.len());
-        }
-        Adjacency { start, nodes }
-    }
-
-    fn of(&self, n: usize) -> &[usize] {
-        &self.nodes[self.start[n]..self.start[n + 1]]
-    }
-}
-
 /// The dissection's working state: the mesh, and a tag per node naming the set it was last
 /// put in.
 struct Dissection<'a> {
     positions: &'a [V3],
-    adjacency: Adjacency,
+    /// Each node's neighbours (itself included).
+    adjacency: Vec<Vec<usize>>,
     tag: Vec<usize>,
     next_tag: usize,
     order: Vec<usize>,
@@ -77,7 +49,7 @@ impl Dissection<'_> {
             self.tag[n] = tag;
         }
         // the second half's nodes that touch the first half separate the two
-        let touches = |d: &Self, n: usize| d.adjacency.of(n).iter().any(|&m| d.tag[m] == tag);
+        let touches = |d: &Self, n: usize| d.adjacency[n].iter().any(|&m| d.tag[m] == tag);
         let mut k = 0;
         for i in 0..second.len() {
             if !touches(self, second[i]) {
@@ -144,11 +116,15 @@ pub struct Dissected {
 /// The unknowns in nested-dissection order, where unknown `k` is a coordinate of node
 /// `node_of[k]` of a mesh with node `positions` (m) and quads `elements`. The unknowns of one
 /// node stay together, in their given order.
-pub fn nested_dissection(positions: &[V3], elements: &[[usize; 4]], node_of: &[usize]) -> Dissected {
+pub fn nested_dissection(
+    positions: &[V3],
+    elements: &[[usize; 4]],
+    node_of: &[usize],
+) -> Result<Dissected, AllocError> {
     let num_nodes = positions.len();
     let mut d = Dissection {
         positions,
-        adjacency: Adjacency::new(num_nodes, elements),
+        adjacency: node_neighbours(num_nodes, elements)?,
         tag: vec![usize::MAX; num_nodes],
         next_tag: 0,
         order: Vec::with_capacity(num_nodes),
@@ -173,18 +149,20 @@ pub fn nested_dissection(positions: &[V3], elements: &[[usize; 4]], node_of: &[u
         second: unknowns(&d.order[f..f + r]),
         separator: unknowns(&d.order[f + r..]),
     });
-    Dissected { perm, split }
+    Ok(Dissected { perm, split })
 }
 
 /// Offers the nested dissection of `model`'s mesh to `lin` (the solver of its free
 /// coordinates) when the system has at least [`MIN_UNKNOWNS`] unknowns; the solver keeps it
-/// where it fills less than the minimum degree.
+/// where it fills less than the minimum degree. Without the memory for the dissection the
+/// solver keeps the minimum degree.
 pub fn offer(model: &Model, lin: &mut LinearSolver) {
     if model.free.len() >= MIN_UNKNOWNS {
         // coordinate g belongs to node g / 6 (positions, then gradients)
         let node_of: Vec<usize> = model.free.iter().map(|&g| g / 6).collect();
-        let d = nested_dissection(&model.mesh.positions, &model.mesh.elements, &node_of);
-        lin.set_ordering(d.perm, d.split);
+        if let Ok(d) = nested_dissection(&model.mesh.positions, &model.mesh.elements, &node_of) {
+            lin.set_ordering(d.perm, d.split);
+        }
     }
 }
 
@@ -198,7 +176,7 @@ mod tests {
         let m = Mesh::plate([0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], 1.0, 1.0, 7, 7).unwrap();
         // six unknowns per node, the first column's nodes without unknowns
         let node_of: Vec<usize> = (0..m.positions.len()).filter(|n| n % 8 != 0).flat_map(|n| [n; 6]).collect();
-        let perm = nested_dissection(&m.positions, &m.elements, &node_of).perm;
+        let perm = nested_dissection(&m.positions, &m.elements, &node_of).unwrap().perm;
         let mut seen = perm.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..node_of.len()).collect::<Vec<_>>());
@@ -214,7 +192,7 @@ mod tests {
         // nodes at x = 1, ordered last
         let m = Mesh::plate([0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], 2.0, 1.0, 32, 16).unwrap();
         let node_of: Vec<usize> = (0..m.positions.len()).collect();
-        let perm = nested_dissection(&m.positions, &m.elements, &node_of).perm;
+        let perm = nested_dissection(&m.positions, &m.elements, &node_of).unwrap().perm;
         let last: Vec<usize> = perm[perm.len() - 17..].to_vec();
         assert!(last.iter().all(|&n| (m.positions[n][0] - 1.0).abs() < 1e-12), "the line x = 1");
         // removing it leaves no element joining nodes on both sides
@@ -232,16 +210,15 @@ mod tests {
         use crate::linsolve::Method;
         let m = Mesh::plate([0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], 1.0, 1.0, 48, 48).unwrap();
         let nodes = m.positions.len();
-        let adj = Adjacency::new(nodes, &m.elements);
+        let adj = node_neighbours(nodes, &m.elements).unwrap();
         // (graph Laplacian + identity) x (identity + 0.1 ones) on 6 x 6 blocks: symmetric
         // positive definite, both triangles stored
         let n = 6 * nodes;
         let (mut cp, mut ri, mut v) = (vec![0], Vec::new(), Vec::new());
         for c in 0..n {
-            let mut around: Vec<usize> = adj.of(c / 6).iter().copied().chain([c / 6]).collect();
-            around.sort_unstable();
-            for a in around {
-                let l = if a == c / 6 { 1.0 + adj.of(a).len() as f64 } else { -1.0 };
+            // the neighbours include the node itself; its degree is the others
+            for &a in &adj[c / 6] {
+                let l = if a == c / 6 { adj[a].len() as f64 } else { -1.0 };
                 for r in 6 * a..6 * a + 6 {
                     ri.push(r);
                     v.push(l * (0.1 + if r % 6 == c % 6 { 1.0 } else { 0.0 }));
@@ -266,7 +243,7 @@ mod tests {
         };
         let (amd, _, _) = solve(None, 1);
         let node_of: Vec<usize> = (0..n).map(|k| k / 6).collect();
-        let nd = || nested_dissection(&m.positions, &m.elements, &node_of);
+        let nd = || nested_dissection(&m.positions, &m.elements, &node_of).unwrap();
         let (one, kept, split) = solve(Some(nd()), 1);
         assert!(kept && split == 0, "nested dissection fills less than the minimum degree");
         // 14,406 unknowns, above PARALLEL_MIN_UNKNOWNS: two threads factorize the halves at once

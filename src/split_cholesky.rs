@@ -22,7 +22,7 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Accum, Conj, Mat, MatMut, Par, Side};
 
 use crate::memory::try_vec;
@@ -33,8 +33,8 @@ struct Half {
     /// The half's unknowns in the full system's new order: `start..start + len`.
     start: usize,
     len: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    /// The lower-triangle pattern, checked once.
+    pattern: SymbolicSparseColMat<usize>,
     /// Values on that pattern, and the position of each in the full matrix's values.
     vals: Vec<f64>,
     from: Vec<usize>,
@@ -122,8 +122,7 @@ impl Half {
             start,
             len,
             vals: try_vec(row_idx.len(), 0.0, "split Cholesky values").ok()?,
-            col_ptr,
-            row_idx,
+            pattern: SymbolicSparseColMat::new_checked(m, m, col_ptr, None, row_idx),
             from,
             l_vals: try_vec(sym.len_val(), 0.0, "split Cholesky factor").ok()?,
             sym,
@@ -140,11 +139,7 @@ impl Half {
         for (v, &k) in self.vals.iter_mut().zip(&self.from) {
             *v = full[k];
         }
-        let m = self.len + self.t.nrows();
-        let a = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(m, m, &self.col_ptr, None, &self.row_idx),
-            &self.vals[..],
-        );
+        let a = SparseColMatRef::new(self.pattern.as_ref(), &self.vals[..]);
         let ok = self
             .sym
             .factorize_numeric_llt::<f64>(

@@ -99,7 +99,6 @@ pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) 
 use ancf_shell::assembly::{Assembly, TangentWeights};
 use ancf_shell::linsolve::Method;
 
-/// The stiffness tangent alone.
 use ancf_shell::linsolve::LinearSolver;
 use ancf_shell::model::Model;
 use ancf_shell::scene::Scene;
@@ -422,7 +421,8 @@ pub fn iteration_threads(n: usize, repeats: usize) -> (usize, f64, f64) {
 pub fn ordering_timing(n: usize, repeats: usize) -> (usize, [u64; 2], [[f64; 2]; 2]) {
     let PlateSystem { model, asm, .. } = PlateSystem::new(n, 2);
     let node_of: Vec<usize> = model.free.iter().map(|&g| g / 6).collect();
-    let nd = ancf_shell::ordering::nested_dissection(&model.mesh.positions, &model.mesh.elements, &node_of);
+    let nd = ancf_shell::ordering::nested_dissection(&model.mesh.positions, &model.mesh.elements, &node_of)
+        .expect("memory for the dissection");
     // one solver per ordering and thread count, so that no pool is rebuilt between samples
     let mut solvers: Vec<LinearSolver> = (0..4)
         .map(|i| {
