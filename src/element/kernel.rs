@@ -40,6 +40,9 @@ pub struct Workspace {
     /// coupling rows (`xs`), and their material products (`ys`).
     xs: Vec<[f64; 24]>,
     ys: Vec<[f64; 24]>,
+    /// The EAS coupling `G1 = sum_k wg[k]^T xs[k]` of a layer: each B row's weights, the
+    /// point weight times the row of `T^T C G` (summed over the points that share the row).
+    wg: Vec<[f64; 5]>,
     /// Compute the strain energy (only when an output needs it).
     pub want_energy: bool,
 }
@@ -55,6 +58,7 @@ impl Workspace {
             r: vec![[[0.0; 3]; 3]; max_points],
             xs: vec![[0.0; 24]; rows],
             ys: vec![[0.0; 24]; rows],
+            wg: vec![[0.0; 5]; rows],
             want_energy: true,
         }
     }
@@ -395,8 +399,10 @@ fn rows3(m: &mut [[f64; 24]], k: usize) -> &mut [[f64; 24]; 3] {
 
 /// `w c b` for a 6x6 `c` and the 6x24 `b` given as its in-plane rows `bi` and transverse
 /// rows `bt`: rows 0-2 written to `oi`, rows 3-5 written to `ot`, or added to it with `add`.
+/// In column chunks of the vector width `W`, so that the six B chunks and the accumulator stay
+/// in registers.
 #[inline(always)]
-fn c_times_b<const F: bool>(
+fn c_times_b<const F: bool, const W: usize>(
     c: &[[f64; 6]; 6],
     (bi, bt): (&[[f64; 24]; 3], &[[f64; 24]; 3]),
     w: f64,
@@ -404,18 +410,59 @@ fn c_times_b<const F: bool>(
     ot: &mut [[f64; 24]; 3],
     add: bool,
 ) {
-    for a in 0..6 {
-        let ca: [f64; 6] = std::array::from_fn(|k| c[a][k] * w);
-        let out = if a < 3 { &mut oi[a] } else { &mut ot[a - 3] };
-        for j in 0..24 {
-            let mut v = if add && a >= 3 { out[j] } else { 0.0 };
-            for k in 0..3 {
-                v = madd::<F>(ca[k], bi[k][j], v);
+    let cw: [[f64; 6]; 6] = std::array::from_fn(|a| std::array::from_fn(|k| c[a][k] * w));
+    for j0 in (0..24).step_by(W) {
+        let b: [[f64; W]; 6] =
+            std::array::from_fn(|k| std::array::from_fn(|m| if k < 3 { bi[k][j0 + m] } else { bt[k - 3][j0 + m] }));
+        for (a, ca) in cw.iter().enumerate() {
+            let out = if a < 3 { &mut oi[a] } else { &mut ot[a - 3] };
+            let mut v: [f64; W] = std::array::from_fn(|m| if add && a >= 3 { out[j0 + m] } else { 0.0 });
+            for k in 0..6 {
+                for m in 0..W {
+                    v[m] = madd::<F>(ca[k], b[k][m], v[m]);
+                }
             }
-            for k in 0..3 {
-                v = madd::<F>(ca[k + 3], bt[k][j], v);
+            out[j0..j0 + W].copy_from_slice(&v);
+        }
+    }
+}
+
+/// `g += sum_k wg[k]^T x[k]` (5x24) over the rows of `x` and their weights `wg`, in column
+/// chunks of two vector widths (10 accumulators).
+#[inline(always)]
+fn add_weighted_rows<const F: bool, const W: usize>(g: &mut [[f64; 24]; 5], wg: &[[f64; 5]], x: &[[f64; 24]]) {
+    let step = if W == 4 { 8 } else { W };
+    let mut j0 = 0;
+    while j0 < 24 {
+        if step == 8 {
+            weighted_rows_chunk::<F, 8>(g, wg, x, j0);
+        } else {
+            weighted_rows_chunk::<F, W>(g, wg, x, j0);
+        }
+        j0 += step;
+    }
+}
+
+/// One `C`-column chunk of [`add_weighted_rows`], accumulated in registers.
+#[inline(always)]
+fn weighted_rows_chunk<const F: bool, const C: usize>(
+    g: &mut [[f64; 24]; 5],
+    wg: &[[f64; 5]],
+    x: &[[f64; 24]],
+    j0: usize,
+) {
+    assert!(j0 + C <= 24);
+    let mut acc = [[0.0; C]; 5];
+    for (wk, xk) in wg.iter().zip(x) {
+        for b in 0..5 {
+            for m in 0..C {
+                acc[b][m] = madd::<F>(wk[b], xk[j0 + m], acc[b][m]);
             }
-            out[j] = v;
+        }
+    }
+    for b in 0..5 {
+        for m in 0..C {
+            g[b][j0 + m] += acc[b][m];
         }
     }
 }
@@ -630,18 +677,21 @@ impl ElementData {
         }
         // Per-element ANS data: strain samples, the sampling-point derivatives of q and the ANS
         // rows of B(q) (also the force's ANS part).
-        let fr = Frames::new(q, &er.ans_t);
-        let (samples, rows_q) = if ans {
+        // (the derivatives of q are those of q0 plus those of u: the product is linear)
+        let (fr, samples, rows_q) = if ans {
             let fu = Frames::new(&u, &er.ans_t);
-            (Some(AnsSamples::new(&er.q0, &u, &er.frames0, &fu, er.thickness)), Some(AnsRows::new(q, &fr, er)))
+            let fr = er.frames0.plus(&fu);
+            let samples = AnsSamples::new(&er.q0, &u, &er.frames0, &fu, er.thickness);
+            let rows_q = AnsRows::new(q, &fr, er);
+            (Some(fr), Some(samples), Some(rows_q))
         } else {
-            (None, None)
+            (None, None, None)
         };
         // ANS strain rates are bilinear in (q, qd) at the samples: per element too.
         let mut rate_z = [0.0; 4];
         let mut rate_s = [0.0; 4];
         let frd = if damped { Some(Frames::new(qd, &er.ans_t)) } else { None };
-        if let (true, Some(frd)) = (ans, &frd) {
+        if let (Some(fr), Some(frd)) = (&fr, &frd) {
             let c2 = 0.25 * er.thickness * er.thickness;
             for k in 0..4 {
                 rate_z[k] = c2 * dot(&q[2 * k + 1], &qd[2 * k + 1]);
@@ -726,6 +776,10 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
         // G1 = sum w (T^T C G)^T B(q); Gbar the same with B(qbar) (damped tangent)
         let mut g1 = [[0.0; 24]; 5];
         let mut gbar = [[0.0; 24]; 5];
+        let layer_rows = row;
+        if want_h && eas {
+            ws.wg[..nt].fill([0.0; 5]);
+        }
         for (ip, pt) in pts.iter().enumerate() {
             let gi = l * npl + ip;
             let (r, eps) = strain(&u, pt, samples.as_ref());
@@ -758,12 +812,19 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
                 }
                 let bq = (rows3_ref(&ws.xs, row), rows3_ref(&ws.xs, tk));
                 let (yi, yt) = two_rows3(&mut ws.ys, row, tk);
+                if eas {
+                    // the weights of this point's B rows in G1 (the transverse rows' summed)
+                    for a in 0..3 {
+                        ws.wg[row + a] = std::array::from_fn(|b| w * pt.cg_par[a][b]);
+                        let t = &mut ws.wg[tk + a];
+                        for b in 0..5 {
+                            t[b] = if ans { t[b] + w * pt.cg_par[a + 3][b] } else { w * pt.cg_par[a + 3][b] };
+                        }
+                    }
+                }
                 if sym {
                     // Y = w fsym C B
-                    c_times_b::<F>(&pt.c_par, bq, w * fsym, yi, yt, ans);
-                    if eas {
-                        add_cgt_b::<F>(&mut g1, &pt.cg_par, bq, w);
-                    }
+                    c_times_b::<F, W>(&pt.c_par, bq, w * fsym, yi, yt, ans);
                 } else {
                     // Y = w C B(qbar): the symmetric part and d(damping stress)/dq through
                     // B(q) qd in one product
@@ -773,9 +834,8 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
                     b_in_plane(pt, &rbar, bi);
                     b_transverse(pt, &rbar, rows_bar.as_ref(), bt);
                     let bbar_rows = (&*bi, &*bt);
-                    c_times_b::<F>(&pt.c_par, bbar_rows, w, yi, yt, ans);
+                    c_times_b::<F, W>(&pt.c_par, bbar_rows, w, yi, yt, ans);
                     if eas {
-                        add_cgt_b::<F>(&mut g1, &pt.cg_par, bq, w);
                         add_cgt_b::<F>(&mut gbar, &pt.cg_par, bbar_rows, w);
                     }
                 }
@@ -783,6 +843,11 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
             }
             ws.eps[gi] = eps;
             ws.stress0[gi] = s0;
+        }
+        if want_h && eas {
+            // G1 from the layer's B rows and the transverse rows it shares
+            add_weighted_rows::<F, W>(&mut g1, &ws.wg[..nt], &ws.xs[..nt]);
+            add_weighted_rows::<F, W>(&mut g1, &ws.wg[layer_rows..row], &ws.xs[layer_rows..row]);
         }
         // Exact EAS solve: h0 + kaa alpha = 0.
         let mut al = [0.0; 5];

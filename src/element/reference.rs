@@ -162,6 +162,14 @@ impl Frames {
     }
 }
 
+impl Frames {
+    /// The derivatives of the sum of the two fields.
+    #[inline(always)]
+    pub fn plus(&self, other: &Frames) -> Frames {
+        Frames { rs: std::array::from_fn(|p| std::array::from_fn(|m| add(&self.rs[p][m], &other.rs[p][m]))) }
+    }
+}
+
 /// `sum_j s[j] q_j`.
 #[inline]
 pub fn combine(s: &[f64; 8], q: &[V3; 8]) -> V3 {
