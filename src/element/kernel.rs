@@ -308,8 +308,8 @@ fn madd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-/// `h[i0 + r][j0 + c] += sum_k x[k][i0 + r] y[k][j0 + c]` on one `R x C` tile, accumulated in
-/// registers over all rows `k` and added to `h` once.
+/// `h[i0 + r][j0 + c] = sum_k x[k][i0 + r] y[k][j0 + c]` on one `R x C` tile, accumulated in
+/// registers over all rows `k` and stored to `h` once.
 #[inline(always)]
 fn gemm_tile<const F: bool, const R: usize, const C: usize>(
     h: &mut [[f64; 24]; 24],
@@ -329,18 +329,17 @@ fn gemm_tile<const F: bool, const R: usize, const C: usize>(
         }
     }
     for r in 0..R {
-        for c in 0..C {
-            h[i0 + r][j0 + c] += acc[r][c];
-        }
+        h[i0 + r][j0..j0 + C].copy_from_slice(&acc[r]);
     }
 }
 
-/// `h += x^T y` over the rows of `x` and `y` (each K x 24), in 4-row tiles of up to two vector
+/// `h = x^T y` over the rows of `x` and `y` (each K x 24), in 4-row tiles of up to two vector
 /// widths `W` with AVX2 (8 accumulators, so none spill from the 16 registers) and three with
-/// AVX-512 (12 of 32). `UPPER`: only the `W`-column chunks that hold entries on or above the
-/// diagonal (a symmetric result; `mirror_upper` completes it once per element).
+/// AVX-512 (12 of 32). Every entry is stored, so `h` needs no zeroing first. `UPPER`: only the
+/// `W`-column chunks that hold entries on or above the diagonal (a symmetric result; the
+/// entries below them are left as they were, for `mirror_upper` to set once per element).
 #[inline(always)]
-fn add_xt_y<const F: bool, const W: usize, const UPPER: bool>(
+fn store_xt_y<const F: bool, const W: usize, const UPPER: bool>(
     h: &mut [[f64; 24]; 24],
     x: &[[f64; 24]],
     y: &[[f64; 24]],
@@ -744,11 +743,6 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
 
     out.f = [0.0; 24];
     out.energy = 0.0;
-    if want_h {
-        for row in out.h.iter_mut() {
-            *row = [0.0; 24];
-        }
-    }
     let (npl, nip) = (er.points_per_layer, er.points_in_plane.max(1));
     // Rows of X and Y: with ANS the transverse rows are the same at every point of one in-plane
     // position (of every layer), so they are stored once per position (rows 0..nt) and their Y
@@ -909,12 +903,12 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
         ansf.add_force(&mut out.f, rq);
     }
     if want_h {
-        // H += X^T Y over all rows (upper chunks when symmetric)
+        // H = X^T Y over all rows (upper chunks when symmetric)
         let (x, y) = (&ws.xs[..row], &ws.ys[..row]);
         if sym {
-            add_xt_y::<F, W, true>(&mut out.h, x, y);
+            store_xt_y::<F, W, true>(&mut out.h, x, y);
         } else {
-            add_xt_y::<F, W, false>(&mut out.h, x, y);
+            store_xt_y::<F, W, false>(&mut out.h, x, y);
         }
         geo.finish(&mut out.h, er, ans);
         if sym {

@@ -302,3 +302,32 @@ fn kernel_copies_agree() {
         }
     }
 }
+
+/// The tangent's product stores every entry instead of adding to a zeroed matrix: what the
+/// output held before (here NaN) must not show in any kernel copy, damped or not, exact or
+/// symmetric tangent.
+#[test]
+fn tangent_does_not_depend_on_what_the_output_held() {
+    use super::kernel::evaluate_impl;
+    let q0 = curved_element();
+    let (q, qd) = (deformed(&q0), velocity());
+    for damping in [0.0, 0.05] {
+        let er = ElementRef::new(&q0, &two_layer_section(damping), Quadrature::default(), Remedies::default()).unwrap();
+        for symmetric in [false, true] {
+            let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric };
+            for copy in [evaluate_impl::<false, 4> as KernelCopy, evaluate_impl::<true, 4>, evaluate_impl::<true, 8>] {
+                let run = |fill: f64| {
+                    let (mut ws, mut alpha) = (Workspace::new(er.points.len()), vec![[0.0; 5]; er.layers]);
+                    let mut out = ElementOutput { h: [[fill; 24]; 24], ..Default::default() };
+                    copy(&er, &req, &mut ws, &mut alpha, &mut out).unwrap();
+                    out.h
+                };
+                let (fresh, stale) = (run(0.0), run(f64::NAN));
+                assert!(
+                    fresh.iter().flatten().zip(stale.iter().flatten()).all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "stale output entries leak into the tangent (damping {damping}, symmetric {symmetric})"
+                );
+            }
+        }
+    }
+}
