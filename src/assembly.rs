@@ -848,10 +848,31 @@ impl Assembly {
         }
     }
 
-    /// `out = M a` over all coordinates (elements' consistent mass plus point masses).
+    /// `out = M a` over all coordinates (elements' consistent mass plus point masses). Per
+    /// element: the 24 accelerations gathered, the 8x8 scalar mass applied to the three
+    /// components at once, 24 sums added back (instead of 192 scattered additions).
     pub fn mass_times(&self, model: &Model, a: &[f64], out: &mut [f64]) {
         out.fill(0.0);
-        self.for_each_mass(model, |r, c, m| out[r] += m * a[c]);
+        for (el, g) in model.elements.iter().zip(&self.elem_dofs) {
+            let ae: [f64; 24] = std::array::from_fn(|k| a[g[k]]);
+            let mut oe = [0.0; 24];
+            for i in 0..8 {
+                for j in 0..8 {
+                    let m = el.mass8[i][j];
+                    for d in 0..3 {
+                        oe[3 * i + d] += m * ae[3 * j + d];
+                    }
+                }
+            }
+            for k in 0..24 {
+                out[g[k]] += oe[k];
+            }
+        }
+        for (node, &m) in model.point_mass.iter().enumerate() {
+            for d in 0..3 {
+                out[6 * node + d] += m * a[6 * node + d];
+            }
+        }
     }
 
     /// `v^T M v / 2` (J) without a work vector.

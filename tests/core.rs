@@ -412,3 +412,51 @@ fn cut_back_step_regrows_across_advance_calls() {
     assert!(sim.stats.steps <= 12 + 8 + 4 + 2, "{} steps", sim.stats.steps);
     assert!((sim.time() - 12.0 * dt).abs() < 1e-12);
 }
+
+#[test]
+fn mass_times_matches_the_assembled_mass_matrix() {
+    // the element-by-element product (gather, 8x8 scalar mass on three components, scatter)
+    // against the consistent mass matrix on the solver's pattern, with a point mass, over the
+    // free coordinates of a clamped plate
+    let v = json!({
+        "mesh": { "plate": { "length_x": 0.5, "length_y": 0.2, "nx": 4, "ny": 3 } },
+        "materials": { "m": { "isotropic": { "E": 1e8, "nu": 0.3, "rho": 800.0 } } },
+        "layers": [ { "material": "m", "thickness": 0.01 } ],
+        "node_sets": { "edge": { "box": { "min": [-1e-9, -1.0, -1.0], "max": [1e-9, 1.0, 1.0] } },
+                       "tip": { "nearest": [0.5, 0.2, 0.0] } },
+        "constraints": [ { "fix": { "set": "edge" } } ],
+        "point_masses": [ { "set": "tip", "mass": 0.37 } ],
+        "analysis": { "static": {} }
+    });
+    let model = Model::new(&Scene::from_value(v).unwrap()).unwrap();
+    let asm = Assembly::new(&model).expect("assembly");
+    let n = model.dofs.len();
+    let mut a = vec![0.0; n];
+    let mut free = Vec::new();
+    for (g, d) in model.dofs.iter().enumerate() {
+        if let ancf_shell::model::Dof::Free(i) = d {
+            a[g] = (0.37 * g as f64).sin() + 0.1;
+            free.push((g, *i));
+        }
+    }
+    let mut ma = vec![0.0; n];
+    asm.mass_times(&model, &a, &mut ma);
+    let mut af = vec![0.0; asm.n];
+    for &(g, i) in &free {
+        af[i] = a[g];
+    }
+    let mut y = vec![0.0; asm.n];
+    for c in 0..asm.n {
+        for k in asm.col_ptr[c]..asm.col_ptr[c + 1] {
+            y[asm.row_idx[k]] += asm.mass_vals[k] * af[c];
+        }
+    }
+    let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(scale > 0.0);
+    for &(g, i) in &free {
+        assert!((ma[g] - y[i]).abs() <= 1e-13 * scale, "coordinate {g}: {} vs {}", ma[g], y[i]);
+    }
+    // and the kinetic energy is the same quadratic form
+    let e: f64 = 0.5 * free.iter().map(|&(g, i)| a[g] * y[i]).sum::<f64>();
+    assert!((asm.kinetic_energy(&model, &a) - e).abs() <= 1e-12 * e);
+}

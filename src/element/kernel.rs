@@ -757,9 +757,6 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
     let want_energy = ws.want_energy;
     let mut geo = Geometric::default();
     let mut ansf = AnsResultants::default();
-    if want_h {
-        ws.ys[..nt].fill([0.0; 24]);
-    }
     let mut row = nt;
     // the rows of B(qbar) at one point (damped tangent), overwritten at every point
     let mut bbar = ([[0.0; 24]; 3], [[0.0; 24]; 3]);
@@ -805,6 +802,9 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
                     b_transverse(pt, &r, rows_q.as_ref(), rows3(&mut ws.xs, tk));
                 }
                 let bq = (rows3_ref(&ws.xs, row), rows3_ref(&ws.xs, tk));
+                // the first point of each in-plane position stores the shared rows' Y, the
+                // others add to it
+                let add = ans && gi >= nip;
                 let (yi, yt) = two_rows3(&mut ws.ys, row, tk);
                 if eas {
                     // the weights of this point's B rows in G1 (the transverse rows' summed)
@@ -818,7 +818,7 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
                 }
                 if sym {
                     // Y = w fsym C B
-                    c_times_b::<F, W>(&pt.c_par, bq, w * fsym, yi, yt, ans);
+                    c_times_b::<F, W>(&pt.c_par, bq, w * fsym, yi, yt, add);
                 } else {
                     // Y = w C B(qbar): the symmetric part and d(damping stress)/dq through
                     // B(q) qd in one product
@@ -828,7 +828,7 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
                     b_in_plane(pt, &rbar, bi);
                     b_transverse(pt, &rbar, rows_bar.as_ref(), bt);
                     let bbar_rows = (&*bi, &*bt);
-                    c_times_b::<F, W>(&pt.c_par, bbar_rows, w, yi, yt, ans);
+                    c_times_b::<F, W>(&pt.c_par, bbar_rows, w, yi, yt, add);
                     if eas {
                         add_cgt_b::<F>(&mut gbar, &pt.cg_par, bbar_rows, w);
                     }
