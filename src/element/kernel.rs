@@ -15,9 +15,12 @@
 //!   `qbar = (ck + cd ad) q + ck ad qd`, instead of two.
 //! - All points' products and the EAS condensations `-G1^T K^-1 Gbar` of the layers are one
 //!   product `X^T Y` per element (X: the B rows and `G1`; Y: `w C B` and `-K^-1 Gbar`), in
-//!   register tiles, so each tangent entry is loaded and stored once per element.
-//! - Undamped, the result is symmetric: only the vector-width column chunks on and above the
-//!   diagonal are accumulated, and mirrored once per element.
+//!   register tiles, so each tangent entry is stored once per element (no zeroing first).
+//!   `G1 = sum_p w (T^T C G)_p^T B_p` itself is a product over the same stacked B rows, each
+//!   weighted by its point's row of `w T^T C G` (the shared transverse rows by the sum over
+//!   their points).
+//! - Undamped, or with the symmetric tangent, the result is symmetric: only the vector-width
+//!   column chunks on and above the diagonal are accumulated, and mirrored once per element.
 //! - The ANS rows of B at every point combine 8 per-element vectors (4 corner thickness vectors,
 //!   4 shear-sampling rows); they are built once per element (`AnsRows`) and each point only
 //!   weighs them by its in-plane position. The points of one in-plane position (all thickness
