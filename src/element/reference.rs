@@ -160,10 +160,8 @@ impl Frames {
         }
         Frames { rs }
     }
-}
 
-impl Frames {
-    /// The derivatives of the sum of the two fields.
+    /// The derivatives of the sum of the two fields (the derivatives are linear in the field).
     #[inline(always)]
     pub fn plus(&self, other: &Frames) -> Frames {
         Frames { rs: std::array::from_fn(|p| std::array::from_fn(|m| add(&self.rs[p][m], &other.rs[p][m]))) }
