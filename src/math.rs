@@ -74,9 +74,9 @@ pub fn matvec(m: &M3, v: &V3) -> V3 {
     [dot(&m[0], v), dot(&m[1], v), dot(&m[2], v)]
 }
 
-/// Solves the small dense symmetric positive definite system `a x = b` in place by Cholesky.
-/// `a` is row-major n x n (only used here for the 5x5 EAS block). Returns false if not SPD.
-pub fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], b: &mut [f64; N]) -> bool {
+/// The lower Cholesky factor `l` of the small dense symmetric positive definite `a`
+/// (`l l^T = a`, row-major); `None` if `a` is not positive definite.
+pub fn cholesky_lower<const N: usize>(a: &[[f64; N]; N]) -> Option<[[f64; N]; N]> {
     let mut l = [[0.0; N]; N];
     for i in 0..N {
         for j in 0..=i {
@@ -86,7 +86,7 @@ pub fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], b: &mut [f64; N]) -> bo
             }
             if i == j {
                 if s <= 0.0 || !s.is_finite() {
-                    return false;
+                    return None;
                 }
                 l[i][i] = s.sqrt();
             } else {
@@ -94,6 +94,11 @@ pub fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], b: &mut [f64; N]) -> bo
             }
         }
     }
+    Some(l)
+}
+
+/// Solves `l x = b` in place for the lower triangular `l`.
+pub fn forward_substitute<const N: usize>(l: &[[f64; N]; N], b: &mut [f64; N]) {
     for i in 0..N {
         let mut s = b[i];
         for k in 0..i {
@@ -101,6 +106,10 @@ pub fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], b: &mut [f64; N]) -> bo
         }
         b[i] = s / l[i][i];
     }
+}
+
+/// Solves `l^T x = b` in place for the lower triangular `l`.
+pub fn back_substitute_transposed<const N: usize>(l: &[[f64; N]; N], b: &mut [f64; N]) {
     for i in (0..N).rev() {
         let mut s = b[i];
         for k in i + 1..N {
@@ -108,5 +117,27 @@ pub fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], b: &mut [f64; N]) -> bo
         }
         b[i] = s / l[i][i];
     }
+}
+
+/// Solves the small dense symmetric positive definite system `a x = b` in place by Cholesky.
+/// `a` is row-major n x n. Returns false if not SPD.
+pub fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], b: &mut [f64; N]) -> bool {
+    let Some(l) = cholesky_lower(a) else {
+        return false;
+    };
+    forward_substitute(&l, b);
+    back_substitute_transposed(&l, b);
     true
+}
+
+/// `[f(0), f(1), .., f(N - 1)]`, always inlined: `std::array::from_fn` in the element
+/// kernel is at times left as a call by the inliner, and a call leaves the kernel's SIMD
+/// features behind (the callee is compiled for the baseline CPU).
+#[inline(always)]
+pub(crate) fn array_of<T: Copy + Default, const N: usize>(mut f: impl FnMut(usize) -> T) -> [T; N] {
+    let mut a = [T::default(); N];
+    for (i, v) in a.iter_mut().enumerate() {
+        *v = f(i);
+    }
+    a
 }

@@ -9,26 +9,30 @@
 //! evaluation (no inner iteration, no tolerance) and the condensed tangent is exact.
 //!
 //! The tangent's cost is the material part `sum_p w B^T C B` (24x24 per point). Its structure:
+//! - It is factored in the reference configuration ([`super::factors`]): per point
+//!   `w B^T C B = Z^T Z + B_t^T (w S) B_t` with the three rows `Z = L^T (B_i + E B_t)`, and with
+//!   ANS every point's transverse rows are combinations of eight per-element rows `A`, so the
+//!   transverse part of the element is `A^T D A` with a fixed 8x8 `D`. The EAS coupling
+//!   `G1 = sum_p w (T^T C G)^T B` is a product over the same rows with fixed weights.
 //! - `B(x)` is linear in the nodal field `x` it is evaluated at (B(q) is the strain rate
 //!   operator, `B(qd)` the derivative of the strain rate with respect to q), so the damped
 //!   tangent `ck df/dq + cd df/dqd` needs one product per point, `B(q)^T C B(qbar)` with
-//!   `qbar = (ck + cd ad) q + ck ad qd`, instead of two.
+//!   `qbar = (ck + cd ad) q + ck ad qd`, instead of two: X holds the rows of q, Y those of qbar.
 //! - All points' products and the EAS condensations `-G1^T K^-1 Gbar` of the layers are one
-//!   product `X^T Y` per element (X: the B rows and `G1`; Y: `w C B` and `-K^-1 Gbar`), in
-//!   register tiles, so each tangent entry is stored once per element (no zeroing first).
-//!   `G1 = sum_p w (T^T C G)_p^T B_p` itself is a product over the same stacked B rows, each
-//!   weighted by its point's row of `w T^T C G` (the shared transverse rows by the sum over
-//!   their points).
+//!   product `X^T Y` per element (X: the rows `Z`, `A` and `G1`; Y: `Z`, `D A` and
+//!   `-K^-1 Gbar`), in register tiles, so each tangent entry is stored once per element (no
+//!   zeroing first). The four corner thickness rows of `A` have three entries each and are
+//!   added apart.
 //! - Undamped, or with the symmetric tangent, the result is symmetric: only the vector-width
 //!   column chunks on and above the diagonal are accumulated, and mirrored once per element.
 //! - The ANS rows of B at every point combine 8 per-element vectors (4 corner thickness vectors,
 //!   4 shear-sampling rows); they are built once per element (`AnsRows`) and each point only
-//!   weighs them by its in-plane position. The points of one in-plane position (all thickness
-//!   points, all layers) therefore share these three rows of X: they are stored once and their
-//!   Y rows summed, an exact regrouping that makes each extra ply cheaper than the first. The
-//!   shape values and ANS weights of each point are stored in `PointRef`, and the ANS strain
-//!   samples are computed once per element (`AnsSamples`).
+//!   weighs them by its in-plane position, once per position. Each extra ply therefore costs
+//!   three rows of X per point and five EAS rows, against six per point without ANS. The shape
+//!   values and ANS weights of each point are stored in `PointRef`, and the ANS strain samples
+//!   are computed once per element (`AnsSamples`).
 
+use super::factors::PointFactors;
 use super::reference::{combine, strain, AnsSamples, ElementRef, Frames, PointRef};
 use crate::math::*;
 
@@ -39,29 +43,28 @@ pub struct Workspace {
     stress0: Vec<[f64; 6]>,
     /// Current derivatives r_xi, r_eta, r_zeta of each point (matrix-free force path).
     r: Vec<[V3; 3]>,
-    /// The tangent as `X^T Y`: the stacked B rows of the points and the layers' EAS
-    /// coupling rows (`xs`), and their material products (`ys`).
+    /// The tangent as `X^T Y`: the factored rows of the points, the ANS rows and the layers'
+    /// EAS coupling rows (`xs`), and their material products (`ys`).
     xs: Vec<[f64; 24]>,
     ys: Vec<[f64; 24]>,
-    /// The EAS coupling `G1 = sum_k wg[k]^T xs[k]` of a layer: each B row's weights, the
-    /// point weight times the row of `T^T C G` (summed over the points that share the row).
-    wg: Vec<[f64; 5]>,
+    /// With ANS: the transverse B rows of each in-plane position, of q and of qbar.
+    bt: Vec<[f64; 24]>,
     /// Compute the strain energy (only when an output needs it).
     pub want_energy: bool,
 }
 
 impl Workspace {
     /// Scratch for elements of up to `max_points` quadrature points (and so at most as many
-    /// layers: 6 rows per point and 5 per layer at most).
+    /// layers: 6 rows per point, 5 per layer and 8 per element at most).
     pub fn new(max_points: usize) -> Self {
-        let rows = 11 * max_points;
+        let rows = 11 * max_points + 8;
         Workspace {
             eps: vec![[0.0; 6]; max_points],
             stress0: vec![[0.0; 6]; max_points],
             r: vec![[[0.0; 3]; 3]; max_points],
             xs: vec![[0.0; 24]; rows],
             ys: vec![[0.0; 24]; rows],
-            wg: vec![[0.0; 5]; rows],
+            bt: vec![[0.0; 24]; 6 * max_points],
             want_energy: true,
         }
     }
@@ -122,6 +125,64 @@ impl AnsRows {
         }
         AnsRows { t, e }
     }
+
+    /// The shear-sampling rows of `A`, written to `a[4..8]` for the tangent's product (the
+    /// corner thickness rows, three entries each, are added apart: `add_thickness_rows`).
+    #[inline(always)]
+    fn store(&self, a: &mut [[f64; 24]]) {
+        a[4..8].copy_from_slice(&self.e);
+    }
+
+    /// `g += sum_m aw[m]^T A_m` (5x24) over the eight rows `A` of the field.
+    #[inline(always)]
+    fn add_weighted<const F: bool, const W: usize>(&self, g: &mut [[f64; 24]; 5], aw: &[[f64; 5]; 8]) {
+        add_weighted_rows::<F, W>(g, &aw[4..8], &self.e);
+        for k in 0..4 {
+            for b in 0..5 {
+                for d in 0..3 {
+                    let col = 6 * k + 3 + d;
+                    g[b][col] = madd::<F>(aw[k][b], self.t[k][d], g[b][col]);
+                }
+            }
+        }
+    }
+
+    /// The corner thickness rows' part of the tangent's product `X^T Y`: row `k` of `A` holds
+    /// `t[k]` at the columns of nodal vector `2k + 1`, so it adds `t[k][d] y[k]` to three rows
+    /// of `h` (from the diagonal on when only the upper triangle is kept).
+    #[inline(always)]
+    fn add_thickness_rows<const F: bool>(&self, h: &mut [[f64; 24]; 24], y: &[[f64; 24]], upper: bool) {
+        for k in 0..4 {
+            for d in 0..3 {
+                let i = 6 * k + 3 + d;
+                let c = self.t[k][d];
+                for j in if upper { i } else { 0 }..24 {
+                    h[i][j] = madd::<F>(c, y[k][j], h[i][j]);
+                }
+            }
+        }
+    }
+
+    /// `y[..8] = f d A` for the 8x8 `d` (the thickness rows have three entries each).
+    #[inline(always)]
+    fn d_times<const F: bool>(&self, d: &[[f64; 8]; 8], f: f64, y: &mut [[f64; 24]]) {
+        let e = &self.e;
+        for (k, yk) in y[..8].iter_mut().enumerate() {
+            let dk: [f64; 8] = array_of(|m| f * d[k][m]);
+            for col in 0..24 {
+                yk[col] = madd::<F>(
+                    dk[7],
+                    e[3][col],
+                    madd::<F>(dk[6], e[2][col], madd::<F>(dk[5], e[1][col], dk[4] * e[0][col])),
+                );
+            }
+            for m in 0..4 {
+                for c in 0..3 {
+                    yk[6 * m + 3 + c] = madd::<F>(dk[m], self.t[m][c], yk[6 * m + 3 + c]);
+                }
+            }
+        }
+    }
 }
 
 /// Rows 0-2 (in-plane) of the parametric B-matrix of a nodal field at point `pt`: row c holds
@@ -141,13 +202,13 @@ fn b_in_plane(pt: &PointRef, r: &[V3; 3], b: &mut [[f64; 24]; 3]) {
 /// column loops vectorize.
 #[inline(always)]
 fn per_node(x: &[f64; 8]) -> [f64; 24] {
-    std::array::from_fn(|col| x[col / 3])
+    array_of(|col| x[col / 3])
 }
 
 /// `v` repeated for the 8 nodal vectors (`v[d]` at columns `3j + d`).
 #[inline(always)]
 fn per_component(v: &V3) -> [f64; 24] {
-    std::array::from_fn(|col| v[col % 3])
+    array_of(|col| v[col % 3])
 }
 
 /// Rows 3-5 (thickness and transverse shear) of the parametric B-matrix: from the field's ANS
@@ -380,51 +441,62 @@ fn rows3_ref(m: &[[f64; 24]], k: usize) -> &[[f64; 24]; 3] {
     m[k..].first_chunk::<3>().expect("workspace sized for the element's rows")
 }
 
-/// Rows `i..i + 3` and `t..t + 3` of the stacked Y, which do not overlap.
-#[inline(always)]
-fn two_rows3(m: &mut [[f64; 24]], i: usize, t: usize) -> (&mut [[f64; 24]; 3], &mut [[f64; 24]; 3]) {
-    debug_assert!(t + 3 <= i || i + 3 <= t);
-    let (lo, hi) = m.split_at_mut(i.max(t));
-    let (a, b) = (rows3(lo, i.min(t)), rows3(hi, 0));
-    if i < t {
-        (a, b)
-    } else {
-        (b, a)
-    }
-}
-
 /// Three rows of the stacked X or Y from row `k`.
 #[inline(always)]
 fn rows3(m: &mut [[f64; 24]], k: usize) -> &mut [[f64; 24]; 3] {
     m[k..].first_chunk_mut::<3>().expect("workspace sized for the element's rows")
 }
 
-/// `w c b` for a 6x6 `c` and the 6x24 `b` given as its in-plane rows `bi` and transverse
-/// rows `bt`: rows 0-2 written to `oi`, rows 3-5 written to `ot`, or added to it with `add`.
-/// In column chunks of the vector width `W`, so that the six B chunks and the accumulator stay
-/// in registers.
+/// The factored rows of one point (see [`super::factors`]): `x = L^T (bi + E bt)` from its
+/// in-plane rows `bi` and transverse rows `bt`, and `y = f x` when asked. In column chunks of
+/// the vector width `W`, so that the six B chunks stay in registers.
 #[inline(always)]
-fn c_times_b<const F: bool, const W: usize>(
-    c: &[[f64; 6]; 6],
+fn z_rows<const F: bool, const W: usize>(
+    pf: &PointFactors,
     (bi, bt): (&[[f64; 24]; 3], &[[f64; 24]; 3]),
-    w: f64,
-    oi: &mut [[f64; 24]; 3],
-    ot: &mut [[f64; 24]; 3],
-    add: bool,
+    x: &mut [[f64; 24]; 3],
+    mut y: Option<(&mut [[f64; 24]; 3], f64)>,
 ) {
-    let cw: [[f64; 6]; 6] = std::array::from_fn(|a| std::array::from_fn(|k| c[a][k] * w));
+    let (lt, e) = (&pf.lt, &pf.e);
     for j0 in (0..24).step_by(W) {
-        let b: [[f64; W]; 6] =
-            std::array::from_fn(|k| std::array::from_fn(|m| if k < 3 { bi[k][j0 + m] } else { bt[k - 3][j0 + m] }));
-        for (a, ca) in cw.iter().enumerate() {
-            let out = if a < 3 { &mut oi[a] } else { &mut ot[a - 3] };
-            let mut v: [f64; W] = std::array::from_fn(|m| if add && a >= 3 { out[j0 + m] } else { 0.0 });
-            for k in 0..6 {
+        let mut t = [[0.0; W]; 3];
+        let mut v = [[0.0; W]; 3];
+        for k in 0..3 {
+            t[k].copy_from_slice(&bt[k][j0..j0 + W]);
+            v[k].copy_from_slice(&bi[k][j0..j0 + W]);
+        }
+        for a in 0..3 {
+            for k in 0..3 {
                 for m in 0..W {
-                    v[m] = madd::<F>(ca[k], b[k][m], v[m]);
+                    v[a][m] = madd::<F>(e[a][k], t[k][m], v[a][m]);
                 }
             }
-            out[j0..j0 + W].copy_from_slice(&v);
+        }
+        for a in 0..3 {
+            let z: [f64; W] = array_of(|m| {
+                let mut z = lt[a][a] * v[a][m];
+                for k in a + 1..3 {
+                    z = madd::<F>(lt[a][k], v[k][m], z);
+                }
+                z
+            });
+            x[a][j0..j0 + W].copy_from_slice(&z);
+            if let Some((y, f)) = &mut y {
+                for m in 0..W {
+                    y[a][j0 + m] = *f * z[m];
+                }
+            }
+        }
+    }
+}
+
+/// `y = f m b` for a 3x3 `m` and three rows `b`.
+#[inline(always)]
+fn mat3_rows<const F: bool>(m: &[[f64; 3]; 3], f: f64, b: &[[f64; 24]; 3], y: &mut [[f64; 24]; 3]) {
+    for a in 0..3 {
+        let ma: [f64; 3] = array_of(|k| f * m[a][k]);
+        for col in 0..24 {
+            y[a][col] = madd::<F>(ma[2], b[2][col], madd::<F>(ma[1], b[1][col], ma[0] * b[0][col]));
         }
     }
 }
@@ -478,7 +550,7 @@ fn add_cgt_b<const F: bool>(
     w: f64,
 ) {
     for k in 0..5 {
-        let ck: [f64; 6] = std::array::from_fn(|a| cg[a][k] * w);
+        let ck: [f64; 6] = array_of(|a| cg[a][k] * w);
         for j in 0..24 {
             let mut v = g[k][j];
             for a in 0..3 {
@@ -497,7 +569,7 @@ fn add_cgt_b<const F: bool>(
 fn kinv_times<const F: bool>(kinv: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -> [[f64; 24]; 5] {
     let mut x = [[0.0; 24]; 5];
     for a in 0..5 {
-        let ka: [f64; 5] = std::array::from_fn(|b| f * kinv[a][b]);
+        let ka: [f64; 5] = array_of(|b| f * kinv[a][b]);
         for col in 0..24 {
             let mut v = ka[0] * g[0][col];
             for b in 1..5 {
@@ -514,17 +586,15 @@ fn kinv_times<const F: bool>(kinv: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -
 #[inline(always)]
 fn compatible_force(f: &mut [f64; 24], pt: &PointRef, sw: &[f64; 6], r: &[V3; 3], ans: bool) {
     let s = &pt.s;
-    let cx: [f64; 8] =
-        std::array::from_fn(|j| sw[0] * s[0][j] + sw[2] * s[1][j] + if ans { 0.0 } else { sw[4] * s[2][j] });
-    let ce: [f64; 8] =
-        std::array::from_fn(|j| sw[1] * s[1][j] + sw[2] * s[0][j] + if ans { 0.0 } else { sw[5] * s[2][j] });
+    let cx: [f64; 8] = array_of(|j| sw[0] * s[0][j] + sw[2] * s[1][j] + if ans { 0.0 } else { sw[4] * s[2][j] });
+    let ce: [f64; 8] = array_of(|j| sw[1] * s[1][j] + sw[2] * s[0][j] + if ans { 0.0 } else { sw[5] * s[2][j] });
     let (cx, ce, rx, re) = (per_node(&cx), per_node(&ce), per_component(&r[0]), per_component(&r[1]));
     if ans {
         for col in 0..24 {
             f[col] += cx[col] * rx[col] + ce[col] * re[col];
         }
     } else {
-        let cz: [f64; 8] = std::array::from_fn(|j| sw[3] * s[2][j] + sw[4] * s[0][j] + sw[5] * s[1][j]);
+        let cz: [f64; 8] = array_of(|j| sw[3] * s[2][j] + sw[4] * s[0][j] + sw[5] * s[1][j]);
         let (cz, rz) = (per_node(&cz), per_component(&r[2]));
         for col in 0..24 {
             f[col] += cx[col] * rx[col] + ce[col] * re[col] + cz[col] * rz[col];
@@ -582,17 +652,15 @@ impl Geometric {
     fn add<const F: bool>(&mut self, t: &[f64; 6], pt: &PointRef, ans: bool) {
         let s = &pt.s;
         if ans {
-            let v: [[f64; 8]; 2] = [
-                std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j]),
-                std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j]),
-            ];
+            let v: [[f64; 8]; 2] =
+                [array_of(|j| t[0] * s[0][j] + t[2] * s[1][j]), array_of(|j| t[1] * s[1][j] + t[2] * s[0][j])];
             add_outer::<F, _>(&mut self.k8, &[s[0], s[1]], &v);
             self.ans.add(t, pt);
         } else {
             let v: [[f64; 8]; 3] = [
-                std::array::from_fn(|j| t[0] * s[0][j] + t[2] * s[1][j] + t[4] * s[2][j]),
-                std::array::from_fn(|j| t[1] * s[1][j] + t[2] * s[0][j] + t[5] * s[2][j]),
-                std::array::from_fn(|j| t[3] * s[2][j] + t[4] * s[0][j] + t[5] * s[1][j]),
+                array_of(|j| t[0] * s[0][j] + t[2] * s[1][j] + t[4] * s[2][j]),
+                array_of(|j| t[1] * s[1][j] + t[2] * s[0][j] + t[5] * s[2][j]),
+                array_of(|j| t[3] * s[2][j] + t[4] * s[0][j] + t[5] * s[1][j]),
             ];
             add_outer::<F, _>(&mut self.k8, s, &v);
         }
@@ -735,7 +803,25 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    let EvalRequest { qd, ck, want_tangent: want_h, symmetric, .. } = *req;
+    if req.want_tangent {
+        evaluate_with::<F, W, true>(er, req, ws, alpha, out)
+    } else {
+        evaluate_with::<F, W, false>(er, req, ws, alpha, out)
+    }
+}
+
+/// [`evaluate_impl`] with or without the tangent (`H`), compiled apart so that the force-only
+/// path carries none of the tangent's code.
+#[inline(always)]
+fn evaluate_with<const F: bool, const W: usize, const H: bool>(
+    er: &ElementRef,
+    req: &EvalRequest,
+    ws: &mut Workspace,
+    alpha: &mut [[f64; 5]],
+    out: &mut ElementOutput,
+) -> Result<(), KernelError> {
+    let EvalRequest { qd, ck, symmetric, .. } = *req;
+    let want_h = H;
     let ad = er.damping;
     let damped = ad != 0.0;
     let ans = er.remedies.ans;
@@ -747,10 +833,11 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
     out.f = [0.0; 24];
     out.energy = 0.0;
     let (npl, nip) = (er.points_per_layer, er.points_in_plane.max(1));
-    // Rows of X and Y: with ANS the transverse rows are the same at every point of one in-plane
-    // position (of every layer), so they are stored once per position (rows 0..nt) and their Y
-    // rows summed; then each point's in-plane rows (all six without ANS) and 5 EAS rows per layer.
-    let (nt, per_point) = if ans { (3 * nip, 3) } else { (0, 6) };
+    // Rows of X and Y (see `super::factors`): with ANS the eight per-element rows A (Y = D A;
+    // X stored only for the four dense rows, 4..8); then each point's three factored rows Z
+    // (Y = Z) and, without ANS, its three transverse rows (Y = w S B_t); and 5 EAS rows per
+    // layer.
+    let (nt, per_point) = if ans { (8, 3) } else { (0, 6) };
     let rows_needed = nt + er.layers * (per_point * npl + 5);
     if ws.eps.len() < er.points.len() || ws.xs.len() < rows_needed {
         let we = ws.want_energy;
@@ -760,6 +847,15 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
     let want_energy = ws.want_energy;
     let mut geo = Geometric::default();
     let mut ansf = AnsResultants::default();
+    let fac = &er.factors;
+    if let (true, Some(rq)) = (want_h, &rows_q) {
+        rq.store(&mut ws.xs);
+        match (sym, &rows_bar) {
+            (true, _) => rq.d_times::<F>(&fac.d, fsym, &mut ws.ys[..8]),
+            (false, Some(rb)) => rb.d_times::<F>(&fac.d, 1.0, &mut ws.ys[..8]),
+            (false, None) => unreachable!("the damped exact tangent builds the ANS rows of qbar"),
+        }
+    }
     let mut row = nt;
     // the rows of B(qbar) at one point (damped tangent), overwritten at every point
     let mut bbar = ([[0.0; 24]; 3], [[0.0; 24]; 3]);
@@ -771,9 +867,6 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
         let mut g1 = [[0.0; 24]; 5];
         let mut gbar = [[0.0; 24]; 5];
         let layer_rows = row;
-        if want_h && eas {
-            ws.wg[..nt].fill([0.0; 5]);
-        }
         for (ip, pt) in pts.iter().enumerate() {
             let gi = l * npl + ip;
             let (r, eps) = strain(&u, pt, samples.as_ref());
@@ -788,52 +881,65 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
                 }
             }
             let w = pt.w;
+            // s0 = C eff and h0 += w (C G)^T eff, as sums of rows (C is symmetric)
             let mut s0 = [0.0; 6];
-            for a in 0..6 {
-                s0[a] = (0..6).map(|b| pt.c_par[a][b] * eff[b]).sum();
-            }
-            if eas {
-                for a in 0..5 {
-                    h0[a] += w * (0..6).map(|k| pt.cg_par[k][a] * eff[k]).sum::<f64>();
+            for (b, (cb, gb)) in pt.c_par.iter().zip(&pt.cg_par).enumerate() {
+                for a in 0..6 {
+                    s0[a] = madd::<F>(cb[a], eff[b], s0[a]);
+                }
+                if eas {
+                    let we = w * eff[b];
+                    for a in 0..5 {
+                        h0[a] = madd::<F>(we, gb[a], h0[a]);
+                    }
                 }
             }
             if want_h {
-                // the rows of B(q): in-plane at `row`, transverse at `tk`
-                let tk = if ans { 3 * (ip % nip) } else { row + 3 };
-                b_in_plane(pt, &r, rows3(&mut ws.xs, row));
-                if !ans || gi < nip {
-                    b_transverse(pt, &r, rows_q.as_ref(), rows3(&mut ws.xs, tk));
-                }
-                let bq = (rows3_ref(&ws.xs, row), rows3_ref(&ws.xs, tk));
-                // the first point of each in-plane position stores the shared rows' Y, the
-                // others add to it
-                let add = ans && gi >= nip;
-                let (yi, yt) = two_rows3(&mut ws.ys, row, tk);
-                if eas {
-                    // the weights of this point's B rows in G1 (the transverse rows' summed)
-                    for a in 0..3 {
-                        ws.wg[row + a] = std::array::from_fn(|b| w * pt.cg_par[a][b]);
-                        let t = &mut ws.wg[tk + a];
-                        for b in 0..5 {
-                            t[b] = if ans { t[b] + w * pt.cg_par[a + 3][b] } else { w * pt.cg_par[a + 3][b] };
-                        }
+                let pf = &fac.points[gi];
+                let mut bi = [[0.0; 24]; 3];
+                b_in_plane(pt, &r, &mut bi);
+                // the transverse rows: with ANS those of the point's in-plane position (of q at
+                // 0..3 nip, of qbar after), set at the first layer's points; without, the point's
+                let pos = 3 * (ip % nip);
+                let mut bt_point = [[0.0; 24]; 3];
+                if !ans {
+                    b_transverse(pt, &r, None, &mut bt_point);
+                } else if gi < nip {
+                    b_transverse(pt, &r, rows_q.as_ref(), rows3(&mut ws.bt, pos));
+                    if !sym {
+                        b_transverse(pt, &r, rows_bar.as_ref(), rows3(&mut ws.bt, 3 * nip + pos));
                     }
                 }
+                let bt = if ans { rows3_ref(&ws.bt, pos) } else { &bt_point };
                 if sym {
-                    // Y = w fsym C B
-                    c_times_b::<F, W>(&pt.c_par, bq, w * fsym, yi, yt, add);
+                    // X = Z, Y = fsym Z (and the transverse rows without ANS)
+                    z_rows::<F, W>(pf, (&bi, bt), rows3(&mut ws.xs, row), Some((rows3(&mut ws.ys, row), fsym)));
+                    if !ans {
+                        *rows3(&mut ws.xs, row + 3) = *bt;
+                        mat3_rows::<F>(&pf.ws, fsym, bt, rows3(&mut ws.ys, row + 3));
+                    }
                 } else {
-                    // Y = w C B(qbar): the symmetric part and d(damping stress)/dq through
+                    // Y from B(qbar): the symmetric part and d(damping stress)/dq through
                     // B(q) qd in one product
-                    let rbar: [V3; 3] =
-                        std::array::from_fn(|m| std::array::from_fn(|d| fsym * r[m][d] + kd * rd[m][d]));
-                    let (bi, bt) = &mut bbar;
-                    b_in_plane(pt, &rbar, bi);
-                    b_transverse(pt, &rbar, rows_bar.as_ref(), bt);
-                    let bbar_rows = (&*bi, &*bt);
-                    c_times_b::<F, W>(&pt.c_par, bbar_rows, w, yi, yt, add);
-                    if eas {
-                        add_cgt_b::<F>(&mut gbar, &pt.cg_par, bbar_rows, w);
+                    let rbar: [V3; 3] = array_of(|m| array_of(|d| fsym * r[m][d] + kd * rd[m][d]));
+                    let (bi_bar, bt_own) = &mut bbar;
+                    b_in_plane(pt, &rbar, bi_bar);
+                    let bt_bar = if ans {
+                        rows3_ref(&ws.bt, 3 * nip + pos)
+                    } else {
+                        b_transverse(pt, &rbar, None, bt_own);
+                        &*bt_own
+                    };
+                    let bbar_rows = (&*bi_bar, bt_bar);
+                    z_rows::<F, W>(pf, (&bi, bt), rows3(&mut ws.xs, row), None);
+                    z_rows::<F, W>(pf, bbar_rows, rows3(&mut ws.ys, row), None);
+                    if !ans {
+                        *rows3(&mut ws.xs, row + 3) = *bt;
+                        mat3_rows::<F>(&pf.ws, 1.0, bt_bar, rows3(&mut ws.ys, row + 3));
+                        if eas {
+                            // (with ANS Gbar follows from the rows of Y, as G1 from those of X)
+                            add_cgt_b::<F>(&mut gbar, &pt.cg_par, bbar_rows, w);
+                        }
                     }
                 }
                 row += per_point;
@@ -842,9 +948,16 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
             ws.stress0[gi] = s0;
         }
         if want_h && eas {
-            // G1 from the layer's B rows and the transverse rows it shares
-            add_weighted_rows::<F, W>(&mut g1, &ws.wg[..nt], &ws.xs[..nt]);
-            add_weighted_rows::<F, W>(&mut g1, &ws.wg[layer_rows..row], &ws.xs[layer_rows..row]);
+            // G1 from the layer's rows and the ANS rows it shares, with their fixed weights
+            let weights = &fac.row_weights[l * npl * per_point..(l + 1) * npl * per_point];
+            add_weighted_rows::<F, W>(&mut g1, weights, &ws.xs[layer_rows..row]);
+            if let Some(rq) = &rows_q {
+                rq.add_weighted::<F, W>(&mut g1, &fac.a_weights[l]);
+            }
+            if let (false, Some(rb)) = (sym, &rows_bar) {
+                add_weighted_rows::<F, W>(&mut gbar, weights, &ws.ys[layer_rows..row]);
+                rb.add_weighted::<F, W>(&mut gbar, &fac.a_weights[l]);
+            }
         }
         // Exact EAS solve: h0 + kaa alpha = 0.
         let mut al = [0.0; 5];
@@ -897,7 +1010,7 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
             }
             if want_h {
                 let w = pt.w * ck;
-                let t: [f64; 6] = std::array::from_fn(|a| w * st[a]);
+                let t: [f64; 6] = array_of(|a| w * st[a]);
                 geo.add::<F>(&t, pt, ans);
             }
         }
@@ -907,11 +1020,16 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
     }
     if want_h {
         // H = X^T Y over all rows (upper chunks when symmetric)
-        let (x, y) = (&ws.xs[..row], &ws.ys[..row]);
+        // (the ANS thickness rows are added apart)
+        let g0 = if ans { 4 } else { 0 };
+        let (x, y) = (&ws.xs[g0..row], &ws.ys[g0..row]);
         if sym {
             store_xt_y::<F, W, true>(&mut out.h, x, y);
         } else {
             store_xt_y::<F, W, false>(&mut out.h, x, y);
+        }
+        if let Some(rq) = &rows_q {
+            rq.add_thickness_rows::<F>(&mut out.h, &ws.ys[..4], sym);
         }
         geo.finish(&mut out.h, er, ans);
         if sym {

@@ -1,6 +1,7 @@
 //! The bilinear, gradient-deficient, shear-deformable ANCF shell element: shape functions,
 //! reference geometry and frames, ANS and EAS strains, force/tangent kernel, mass and gravity.
 
+pub mod factors;
 pub mod kernel;
 pub mod recovery;
 pub mod reference;

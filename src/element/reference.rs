@@ -3,6 +3,7 @@
 //! constitutive matrix, the EAS interpolation, ANS sampling data, the consistent mass and the
 //! gravity weights.
 
+use super::factors::{PointStiffness, TangentFactors};
 use super::shape::{coefficient_vectors, gauss, position_vector, values};
 use crate::math::*;
 use crate::section::Section;
@@ -55,6 +56,13 @@ pub struct PointRef {
     pub aw: [f64; 4],
 }
 
+impl PointRef {
+    /// The point's data that the tangent's factors are made of.
+    pub(crate) fn stiffness(&self) -> PointStiffness<'_> {
+        PointStiffness { w: self.w, c: &self.c_par, cg: &self.cg_par, sv: &self.sv, aw: &self.aw }
+    }
+}
+
 /// Reference data of one element.
 #[derive(Clone, Debug)]
 pub struct ElementRef {
@@ -83,6 +91,8 @@ pub struct ElementRef {
     pub frames0: Frames,
     /// Inverse of each layer's EAS block sum_p w G^T C G (constant: reference quantities only).
     pub eas_inv: Vec<[[f64; 5]; 5]>,
+    /// The material part of the tangent in factored form (see [`super::factors`]).
+    pub factors: TangentFactors,
     /// Consistent mass in Kronecker form: M = mass8 (x) I3 (kg).
     pub mass8: [[f64; 8]; 8],
     /// Generalized weight: gravity force = weight8[j] * g on nodal vector j (kg).
@@ -98,6 +108,9 @@ pub enum GeometryError {
     NonPositiveJacobian { xi: f64, eta: f64, zeta: f64, det: f64 },
     /// The EAS block is not positive definite (degenerate geometry or material).
     EasSingular,
+    /// The in-plane block of a ply's stiffness is not positive definite at a point
+    /// (degenerate geometry or material).
+    StiffnessNotPositiveDefinite,
 }
 
 impl std::fmt::Display for GeometryError {
@@ -109,6 +122,11 @@ impl std::fmt::Display for GeometryError {
                  element is inverted, degenerate or its nodes are not counter-clockwise about D"
             ),
             GeometryError::EasSingular => write!(f, "the EAS block of the element is singular (degenerate element)"),
+            GeometryError::StiffnessNotPositiveDefinite => write!(
+                f,
+                "the in-plane stiffness of a ply is not positive definite at a quadrature point \
+                 (degenerate element or material)"
+            ),
         }
     }
 }
@@ -164,7 +182,7 @@ impl Frames {
     /// The derivatives of the sum of the two fields (the derivatives are linear in the field).
     #[inline(always)]
     pub fn plus(&self, other: &Frames) -> Frames {
-        Frames { rs: std::array::from_fn(|p| std::array::from_fn(|m| add(&self.rs[p][m], &other.rs[p][m]))) }
+        Frames { rs: array_of(|p| array_of(|m| add(&self.rs[p][m], &other.rs[p][m]))) }
     }
 }
 
@@ -503,6 +521,9 @@ impl ElementRef {
         }
         let npl = gp.len() * gp.len() * tp.len();
         let eas_inv = eas_inverses(&points, npl, section.layers.len())?;
+        let factors =
+            TangentFactors::new(&points.iter().map(PointRef::stiffness).collect::<Vec<_>>(), npl, remedies.ans)
+                .map_err(|_| GeometryError::StiffnessNotPositiveDefinite)?;
         let (mass8, weight8, mass) = mass_data(q0, section, c);
         Ok(ElementRef {
             thickness: c,
@@ -515,6 +536,7 @@ impl ElementRef {
             ans_t,
             remedies,
             eas_inv,
+            factors,
             q0: *q0,
             frames0,
             mass8,

@@ -6,7 +6,7 @@ use crate::material::Material;
 use crate::math::*;
 use crate::section::{Layer, Section};
 
-fn two_layer_section(damping: f64) -> Section {
+pub(crate) fn two_layer_section(damping: f64) -> Section {
     let m = Material { e: [2e8, 1e8, 1e8], nu: [0.3; 3], g: [3.84615e7; 3], rho: 500.0 };
     Section {
         layers: vec![
@@ -148,6 +148,9 @@ fn tangent_matches_finite_differences_plain() {
     assert!(ek < 1e-6, "{ek}");
     let (ek, _) = fd_check(Remedies { ans: false, eas: true }, 0.0);
     assert!(ek < 1e-6, "{ek}");
+    // the exact damped tangent with compatible transverse strains
+    let (ek, ed) = fd_check(Remedies { ans: false, eas: true }, 0.05);
+    assert!(ek < 1e-6 && ed < 1e-6, "{ek} {ed}");
 }
 
 #[test]
@@ -329,5 +332,98 @@ fn tangent_does_not_depend_on_what_the_output_held() {
                 );
             }
         }
+    }
+}
+
+// The factored material tangent (`factors`): an algebraic identity on random rows.
+
+use super::factors::ans_map;
+
+/// A deterministic pseudo-random row of 24 entries in [-1, 1).
+fn row(seed: &mut u64) -> [f64; 24] {
+    std::array::from_fn(|_| {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    })
+}
+
+/// `sum_k x[k][i] y[k][j]` over the rows of `x` and `y`.
+fn xt_y(x: &[[f64; 24]], y: &[[f64; 24]]) -> [[f64; 24]; 24] {
+    let mut h = [[0.0; 24]; 24];
+    for (xk, yk) in x.iter().zip(y) {
+        for i in 0..24 {
+            for j in 0..24 {
+                h[i][j] += xk[i] * yk[j];
+            }
+        }
+    }
+    h
+}
+
+fn max_abs(a: &[[f64; 24]], b: &[[f64; 24]]) -> (f64, f64) {
+    let diff = a.iter().zip(b).flat_map(|(p, q)| p.iter().zip(q).map(|(u, v)| (u - v).abs())).fold(0.0, f64::max);
+    let size = a.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
+    (diff, size)
+}
+
+/// For B rows of the ANS form (every point's transverse rows W A from eight shared rows A),
+/// the factored material part and EAS coupling of a two-ply curved element equal
+/// `sum_p w B^T C B` and `sum_p w (C G)^T B`, to rounding.
+#[test]
+fn factored_rows_reproduce_the_material_tangent_and_eas_coupling() {
+    let er = ElementRef::new(&curved_element(), &two_layer_section(0.0), Quadrature::default(), Remedies::default())
+        .unwrap();
+    let fac = &er.factors;
+    let mut seed = 7;
+    let a: Vec<[f64; 24]> = (0..8).map(|_| row(&mut seed)).collect();
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    let mut direct = [[0.0; 24]; 24];
+    let npl = er.points_per_layer;
+    let mut g_direct = vec![[[0.0; 24]; 5]; er.layers];
+    let mut g_factored = vec![[[0.0; 24]; 5]; er.layers];
+    for (i, (pt, pf)) in er.points.iter().zip(&fac.points).enumerate() {
+        let wm = ans_map(&pt.stiffness());
+        let bi: [[f64; 24]; 3] = std::array::from_fn(|_| row(&mut seed));
+        let bt: [[f64; 24]; 3] =
+            std::array::from_fn(|r| std::array::from_fn(|j| (0..8).map(|m| wm[r][m] * a[m][j]).sum()));
+        let b: Vec<[f64; 24]> = bi.iter().chain(&bt).copied().collect();
+        let cb: Vec<[f64; 24]> = (0..6)
+            .map(|r| std::array::from_fn(|j| pt.w * (0..6).map(|k| pt.c_par[r][k] * b[k][j]).sum::<f64>()))
+            .collect();
+        let h = xt_y(&b, &cb);
+        for (d, hr) in direct.iter_mut().zip(&h) {
+            for (dv, hv) in d.iter_mut().zip(hr) {
+                *dv += hv;
+            }
+        }
+        let z: [[f64; 24]; 3] = std::array::from_fn(|r| {
+            std::array::from_fn(|j| {
+                (r..3).map(|m| pf.lt[r][m] * (bi[m][j] + (0..3).map(|k| pf.e[m][k] * bt[k][j]).sum::<f64>())).sum()
+            })
+        });
+        x.extend_from_slice(&z);
+        y.extend_from_slice(&z);
+        let (l, g) = (i / npl, &fac.row_weights[3 * i..3 * i + 3]);
+        for m in 0..5 {
+            for j in 0..24 {
+                g_direct[l][m][j] += pt.w * (0..6).map(|k| pt.cg_par[k][m] * b[k][j]).sum::<f64>();
+                g_factored[l][m][j] += (0..3).map(|r| g[r][m] * z[r][j]).sum::<f64>();
+            }
+        }
+    }
+    let da: Vec<[f64; 24]> =
+        (0..8).map(|k| std::array::from_fn(|j| (0..8).map(|m| fac.d[k][m] * a[m][j]).sum())).collect();
+    x.extend_from_slice(&a);
+    y.extend_from_slice(&da);
+    let (diff, size) = max_abs(&xt_y(&x, &y), &direct);
+    assert!(size > 1e3 && diff < 1e-12 * size, "material part: {diff:e} of {size:e}");
+    for l in 0..er.layers {
+        for m in 0..5 {
+            for j in 0..24 {
+                g_factored[l][m][j] += (0..8).map(|k| fac.a_weights[l][k][m] * a[k][j]).sum::<f64>();
+            }
+        }
+        let (diff, size) = max_abs(&g_factored[l], &g_direct[l]);
+        assert!(size > 1e3 && diff < 1e-12 * size, "EAS coupling of layer {l}: {diff:e} of {size:e}");
     }
 }
