@@ -16,7 +16,9 @@
 //! `A^T D A` with the 8x8 `D = sum_p W_p^T (w S)_p W_p`, summed here once.
 //!
 //! The EAS coupling of a point, `w (C G)^T B`, is in the same rows `Omega^T Z + w (S G_t)^T B_t`
-//! with `Omega = w L^-1 (C G)_i`: fixed weights of the rows the tangent stores anyway.
+//! with `Omega = w L^-1 (C G)_i`: fixed weights of the rows the tangent stores anyway. The
+//! weights are stored times `M` (`M M^T = K^-1`, the layer's inverse EAS block), so that the
+//! rows they give are the condensation's own factor.
 
 use crate::math::{back_substitute_transposed, cholesky_lower, forward_substitute};
 
@@ -61,6 +63,10 @@ pub struct TangentFactors {
     pub d: [[f64; 8]; 8],
     /// With ANS, per layer: the EAS coupling weights of the eight rows `A`.
     pub a_weights: Vec<[[f64; 5]; 8]>,
+    /// Per layer `M^T`, with `M M^T` the inverse EAS block (Cholesky). The weights above give
+    /// `M^T G1` instead of `G1`, so that the condensation `-G1^T K^-1 Gbar` is the product of
+    /// the rows they give, `-(M^T G1)^T (M^T Gbar)`.
+    pub eas_mt: Vec<[[f64; 5]; 5]>,
 }
 
 /// The map `W` (3x8) from the eight per-element ANS rows to a point's transverse rows.
@@ -111,22 +117,34 @@ fn point_factors(pt: &PointStiffness) -> Option<(PointFactors, RowWeights, RowWe
 }
 
 impl TangentFactors {
-    /// From the element's points (`npl` per layer); `ans`: the transverse rows are the ANS
-    /// combinations of the eight per-element rows.
-    pub(crate) fn new(points: &[PointStiffness], npl: usize, ans: bool) -> Result<Self, NotPositiveDefinite> {
+    /// From the element's points (`npl` per layer) and the layers' inverse EAS blocks; `ans`:
+    /// the transverse rows are the ANS combinations of the eight per-element rows.
+    pub(crate) fn new(
+        points: &[PointStiffness],
+        npl: usize,
+        ans: bool,
+        eas_inv: &[[[f64; 5]; 5]],
+    ) -> Result<Self, NotPositiveDefinite> {
         let layers = points.len() / npl.max(1);
+        let m: Vec<[[f64; 5]; 5]> =
+            eas_inv.iter().map(cholesky_lower).collect::<Option<_>>().ok_or(NotPositiveDefinite(0))?;
+        let times_m =
+            |l: usize, w: &[f64; 5]| -> [f64; 5] { std::array::from_fn(|b| (0..5).map(|a| w[a] * m[l][a][b]).sum()) };
         let mut out = TangentFactors {
             points: Vec::with_capacity(points.len()),
             row_weights: Vec::with_capacity(6 * points.len()),
             d: [[0.0; 8]; 8],
             a_weights: vec![[[0.0; 5]; 8]; if ans { layers } else { 0 }],
+            eas_mt: m.iter().map(|ml| std::array::from_fn(|a| std::array::from_fn(|b| ml[b][a]))).collect(),
         };
         for (i, pt) in points.iter().enumerate() {
             let (pf, omega, omega_t) = point_factors(pt).ok_or(NotPositiveDefinite(i))?;
+            let l = i / npl;
+            let (omega, omega_t) = (omega.map(|w| times_m(l, &w)), omega_t.map(|w| times_m(l, &w)));
             out.row_weights.extend_from_slice(&omega);
             if ans {
                 let wm = ans_map(pt);
-                let aw = &mut out.a_weights[i / npl];
+                let aw = &mut out.a_weights[l];
                 for m in 0..8 {
                     for a in 0..3 {
                         for n in 0..8 {

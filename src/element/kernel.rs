@@ -564,12 +564,12 @@ fn add_cgt_b<const F: bool>(
     }
 }
 
-/// `x = f kinv g` for the 5x5 `kinv` and the 5x24 `g`.
+/// `x = f m g` for a 5x5 `m` and the 5x24 `g`.
 #[inline(always)]
-fn kinv_times<const F: bool>(kinv: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -> [[f64; 24]; 5] {
+fn mat5_times<const F: bool>(m: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -> [[f64; 24]; 5] {
     let mut x = [[0.0; 24]; 5];
     for a in 0..5 {
-        let ka: [f64; 5] = array_of(|b| f * kinv[a][b]);
+        let ka: [f64; 5] = array_of(|b| f * m[a][b]);
         for col in 0..24 {
             let mut v = ka[0] * g[0][col];
             for b in 1..5 {
@@ -666,9 +666,10 @@ impl Geometric {
         }
     }
 
-    /// Adds the ANS parts and spreads the 8x8 pattern over the 24x24 tangent `h`.
+    /// Adds the ANS parts and spreads the 8x8 pattern over the 24x24 tangent `h` (on and above
+    /// the diagonal only when `upper`: the rest is mirrored after).
     #[inline(always)]
-    fn finish(&mut self, h: &mut [[f64; 24]; 24], er: &ElementRef, ans: bool) {
+    fn finish(&mut self, h: &mut [[f64; 24]; 24], er: &ElementRef, ans: bool, upper: bool) {
         let k8 = &mut self.k8;
         if ans {
             let a = &er.ans_s;
@@ -683,7 +684,7 @@ impl Geometric {
             add_sym_outer(k8, &a[3][1], &a[3][2], kans[3]);
         }
         for i in 0..8 {
-            for j in 0..8 {
+            for j in if upper { i } else { 0 }..8 {
                 let v = k8[i][j];
                 for d in 0..3 {
                     h[3 * i + d][3 * j + d] += v;
@@ -966,8 +967,21 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
                 al[a] = -(0..5).map(|b| kinv[a][b] * h0[b]).sum::<f64>();
             }
             if want_h {
-                // the condensation -G1^T kaa^-1 Gbar (Gbar = fsym G1 undamped) as 5 more rows
-                let x = if sym { kinv_times::<F>(kinv, &g1, -fsym) } else { kinv_times::<F>(kinv, &gbar, -1.0) };
+                // the condensation -G1^T kaa^-1 Gbar (Gbar = fsym G1 undamped) as 5 more rows:
+                // the weights give M^T G1 and M^T Gbar (kaa^-1 = M M^T); Gbar of compatible
+                // transverse strains is the plain sum, multiplied here
+                let x = if !sym && !ans {
+                    mat5_times::<F>(&fac.eas_mt[l], &gbar, -1.0)
+                } else {
+                    let (g, f) = if sym { (&g1, -fsym) } else { (&gbar, -1.0) };
+                    let mut x = [[0.0; 24]; 5];
+                    for (xr, gr) in x.iter_mut().zip(g) {
+                        for (xv, gv) in xr.iter_mut().zip(gr) {
+                            *xv = f * gv;
+                        }
+                    }
+                    x
+                };
                 ws.xs[row..row + 5].copy_from_slice(&g1);
                 ws.ys[row..row + 5].copy_from_slice(&x);
                 row += 5;
@@ -1031,7 +1045,7 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
         if let Some(rq) = &rows_q {
             rq.add_thickness_rows::<F>(&mut out.h, &ws.ys[..4], sym);
         }
-        geo.finish(&mut out.h, er, ans);
+        geo.finish(&mut out.h, er, ans, sym);
         if sym {
             // exactly symmetric: the upper triangle is the one computed in full
             mirror_upper(&mut out.h);

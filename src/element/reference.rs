@@ -521,9 +521,9 @@ impl ElementRef {
         }
         let npl = gp.len() * gp.len() * tp.len();
         let eas_inv = eas_inverses(&points, npl, section.layers.len())?;
-        let factors =
-            TangentFactors::new(&points.iter().map(PointRef::stiffness).collect::<Vec<_>>(), npl, remedies.ans)
-                .map_err(|_| GeometryError::StiffnessNotPositiveDefinite)?;
+        let stiffness: Vec<_> = points.iter().map(PointRef::stiffness).collect();
+        let factors = TangentFactors::new(&stiffness, npl, remedies.ans, &eas_inv)
+            .map_err(|_| GeometryError::StiffnessNotPositiveDefinite)?;
         let (mass8, weight8, mass) = mass_data(q0, section, c);
         Ok(ElementRef {
             thickness: c,

@@ -423,7 +423,11 @@ fn factored_rows_reproduce_the_material_tangent_and_eas_coupling() {
                 g_factored[l][m][j] += (0..8).map(|k| fac.a_weights[l][k][m] * a[k][j]).sum::<f64>();
             }
         }
-        let (diff, size) = max_abs(&g_factored[l], &g_direct[l]);
+        // the weights give M^T G1 (M M^T the inverse EAS block)
+        let mt = &fac.eas_mt[l];
+        let g_direct: [[f64; 24]; 5] =
+            std::array::from_fn(|a| std::array::from_fn(|j| (0..5).map(|b| mt[a][b] * g_direct[l][b][j]).sum()));
+        let (diff, size) = max_abs(&g_factored[l], &g_direct);
         assert!(size > 1e3 && diff < 1e-12 * size, "EAS coupling of layer {l}: {diff:e} of {size:e}");
     }
 }
