@@ -70,8 +70,14 @@ fn eval_request(er: &ElementRef, req: &EvalRequest) -> ElementOutput {
 /// difference vanishes at rest and doubles with them.
 #[test]
 fn symmetric_damped_tangent_leaves_out_only_the_rate_term() {
+    for ans in [true, false] {
+        symmetric_damped_tangent_check(Remedies { ans, eas: true });
+    }
+}
+
+fn symmetric_damped_tangent_check(remedies: Remedies) {
     let q0 = curved_element();
-    let er = ElementRef::new(&q0, &two_layer_section(0.05), Quadrature::default(), Remedies::default()).unwrap();
+    let er = ElementRef::new(&q0, &two_layer_section(0.05), Quadrature::default(), remedies).unwrap();
     let q = deformed(&q0);
     // the difference from the exact tangent's symmetric part, and the tangent's size
     let difference = |scale: f64| {
@@ -262,19 +268,19 @@ type KernelCopy =
     fn(&ElementRef, &EvalRequest, &mut Workspace, &mut [[f64; 5]], &mut ElementOutput) -> Result<(), KernelError>;
 
 /// The portable, AVX2 and AVX-512 copies of the kernel (different tilings of the tangent,
-/// fused or separate multiply-adds) agree to rounding, damped and undamped, 1 and 2 layers;
-/// each copy is run here whatever the CPU has.
+/// fused or separate multiply-adds) agree to rounding, damped and undamped, 1 and 2 layers,
+/// with ANS and with compatible transverse strains; each copy is run here whatever the CPU has.
 #[test]
 fn kernel_copies_agree() {
     use super::kernel::evaluate_impl;
     let q0 = curved_element();
     let (q, qd) = (deformed(&q0), velocity());
-    for damping in [0.0, 0.05] {
+    for (damping, ans) in [(0.0, true), (0.05, true), (0.0, false), (0.05, false)] {
         for section in [
             two_layer_section(damping),
             Section { layers: vec![two_layer_section(damping).layers[0].clone()], damping },
         ] {
-            let er = ElementRef::new(&q0, &section, Quadrature::default(), Remedies::default()).unwrap();
+            let er = ElementRef::new(&q0, &section, Quadrature::default(), Remedies { ans, eas: true }).unwrap();
             for symmetric in [false, true] {
                 let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric };
                 let run = |f: KernelCopy| {
@@ -308,14 +314,15 @@ fn kernel_copies_agree() {
 
 /// The tangent's product stores every entry instead of adding to a zeroed matrix: what the
 /// output held before (here NaN) must not show in any kernel copy, damped or not, exact or
-/// symmetric tangent.
+/// symmetric tangent, with ANS or without.
 #[test]
 fn tangent_does_not_depend_on_what_the_output_held() {
     use super::kernel::evaluate_impl;
     let q0 = curved_element();
     let (q, qd) = (deformed(&q0), velocity());
-    for damping in [0.0, 0.05] {
-        let er = ElementRef::new(&q0, &two_layer_section(damping), Quadrature::default(), Remedies::default()).unwrap();
+    for (damping, ans) in [(0.0, true), (0.05, true), (0.0, false), (0.05, false)] {
+        let remedies = Remedies { ans, eas: true };
+        let er = ElementRef::new(&q0, &two_layer_section(damping), Quadrature::default(), remedies).unwrap();
         for symmetric in [false, true] {
             let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric };
             for copy in [evaluate_impl::<false, 4> as KernelCopy, evaluate_impl::<true, 4>, evaluate_impl::<true, 8>] {
