@@ -836,8 +836,8 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
     let (npl, nip) = (er.points_per_layer, er.points_in_plane.max(1));
     // Rows of X and Y (see `super::factors`): with ANS the eight per-element rows A (Y = D A;
     // X stored only for the four dense rows, 4..8); then each point's three factored rows Z
-    // (Y = Z) and, without ANS, its three transverse rows (Y = w S B_t); and 5 EAS rows per
-    // layer.
+    // (Y = fsym Z, or the rows Z of qbar for the damped exact tangent) and, without ANS, its
+    // three transverse rows (Y = w S B_t likewise); and 5 EAS rows per layer.
     let (nt, per_point) = if ans { (8, 3) } else { (0, 6) };
     let rows_needed = nt + er.layers * (per_point * npl + 5);
     if ws.eps.len() < er.points.len() || ws.xs.len() < rows_needed {
