@@ -2,6 +2,7 @@
 //! built: nodes, elements, the bytes of each, the node pairs of the matrix pattern.
 
 use super::Dof;
+use crate::element::factors::PointFactors;
 use crate::element::reference::{ElementRef, PointRef};
 use crate::math::V3;
 use crate::memory::Counts;
@@ -13,9 +14,9 @@ use std::mem::size_of;
 /// parents, parts, spring stiffness per node).
 const NODE_BYTES: usize =
     2 * size_of::<V3>() + 6 * (size_of::<Dof>() + size_of::<usize>()) + size_of::<f64>() + 5 * size_of::<usize>();
-/// Heap blocks per element besides the `ElementRef` itself (its points and EAS inverses), with
-/// the allocator's bookkeeping.
-const BLOCK_OVERHEAD: usize = 2 * 32;
+/// Heap blocks per element besides the `ElementRef` itself (its points, EAS inverses and the
+/// four of the tangent's factors), with the allocator's bookkeeping.
+const BLOCK_OVERHEAD: usize = 6 * 32;
 /// Per element and edge load: the edge map built to find boundary edges (transient).
 const EDGE_MAP_PER_ELEMENT: usize = 128;
 
@@ -24,9 +25,15 @@ pub(super) fn counts(scene: &Scene) -> Counts {
     let (nodes, elements, node_pairs) = mesh_counts(&scene.mesh);
     let layers = scene.layers.len();
     let points = scene.element.in_plane_points.pow(2) * scene.element.thickness_points * layers;
+    // the tangent's factors: per point its factors and the EAS weights of its 3 rows (6
+    // without ANS); per layer the weights of the 8 ANS rows and the EAS block's factor
+    let rows_per_point = if scene.element.ans { 3 } else { 6 };
+    let factors = points * (size_of::<PointFactors>() + rows_per_point * size_of::<[f64; 5]>())
+        + layers * (size_of::<[[f64; 5]; 8]>() + size_of::<[[f64; 5]; 5]>());
     let element = size_of::<ElementRef>()
         + points * size_of::<PointRef>()
         + layers * size_of::<[[f64; 5]; 5]>()
+        + factors
         + size_of::<[usize; 4]>()
         + BLOCK_OVERHEAD;
     let edge_loads = scene.loads.iter().filter(|l| matches!(l, LoadSpec::EdgeLoad { .. })).count();
