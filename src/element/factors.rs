@@ -36,9 +36,14 @@ pub(crate) struct PointStiffness<'a> {
     pub aw: &'a [f64; 4],
 }
 
-/// The in-plane block of a point's stiffness is not positive definite (point index).
+/// Which block the factors could not be made of: it is not positive definite.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct NotPositiveDefinite(pub usize);
+pub(crate) enum NotPositiveDefinite {
+    /// The in-plane block of a point's stiffness.
+    InPlaneStiffness,
+    /// A layer's inverse EAS block.
+    EasBlock,
+}
 
 /// The factored stiffness of one quadrature point.
 #[derive(Clone, Debug)]
@@ -127,7 +132,7 @@ impl TangentFactors {
     ) -> Result<Self, NotPositiveDefinite> {
         let layers = points.len() / npl.max(1);
         let m: Vec<[[f64; 5]; 5]> =
-            eas_inv.iter().map(cholesky_lower).collect::<Option<_>>().ok_or(NotPositiveDefinite(0))?;
+            eas_inv.iter().map(cholesky_lower).collect::<Option<_>>().ok_or(NotPositiveDefinite::EasBlock)?;
         let times_m =
             |l: usize, w: &[f64; 5]| -> [f64; 5] { std::array::from_fn(|b| (0..5).map(|a| w[a] * m[l][a][b]).sum()) };
         let mut out = TangentFactors {
@@ -138,7 +143,7 @@ impl TangentFactors {
             eas_mt: m.iter().map(|ml| std::array::from_fn(|a| std::array::from_fn(|b| ml[b][a]))).collect(),
         };
         for (i, pt) in points.iter().enumerate() {
-            let (pf, omega, omega_t) = point_factors(pt).ok_or(NotPositiveDefinite(i))?;
+            let (pf, omega, omega_t) = point_factors(pt).ok_or(NotPositiveDefinite::InPlaneStiffness)?;
             let l = i / npl;
             let (omega, omega_t) = (omega.map(|w| times_m(l, &w)), omega_t.map(|w| times_m(l, &w)));
             out.row_weights.extend_from_slice(&omega);

@@ -902,16 +902,21 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
                 // the transverse rows: with ANS those of the point's in-plane position (of q at
                 // 0..3 nip, of qbar after), set at the first layer's points; without, the point's
                 let pos = 3 * (ip % nip);
-                let mut bt_point = [[0.0; 24]; 3];
-                if !ans {
-                    b_transverse(pt, &r, None, &mut bt_point);
-                } else if gi < nip {
+                if ans && gi < nip {
                     b_transverse(pt, &r, rows_q.as_ref(), rows3(&mut ws.bt, pos));
                     if !sym {
                         b_transverse(pt, &r, rows_bar.as_ref(), rows3(&mut ws.bt, 3 * nip + pos));
                     }
                 }
-                let bt = if ans { rows3_ref(&ws.bt, pos) } else { &bt_point };
+                let bt_point;
+                let bt = if ans {
+                    rows3_ref(&ws.bt, pos)
+                } else {
+                    let mut rows = [[0.0; 24]; 3];
+                    b_transverse(pt, &r, None, &mut rows);
+                    bt_point = rows;
+                    &bt_point
+                };
                 if sym {
                     // X = Z, Y = fsym Z (and the transverse rows without ANS)
                     z_rows::<F, W>(pf, (&bi, bt), rows3(&mut ws.xs, row), Some((rows3(&mut ws.ys, row), fsym)));

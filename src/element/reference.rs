@@ -3,7 +3,7 @@
 //! constitutive matrix, the EAS interpolation, ANS sampling data, the consistent mass and the
 //! gravity weights.
 
-use super::factors::{PointStiffness, TangentFactors};
+use super::factors::{NotPositiveDefinite, PointStiffness, TangentFactors};
 use super::shape::{coefficient_vectors, gauss, position_vector, values};
 use crate::math::*;
 use crate::section::Section;
@@ -522,8 +522,10 @@ impl ElementRef {
         let npl = gp.len() * gp.len() * tp.len();
         let eas_inv = eas_inverses(&points, npl, section.layers.len())?;
         let stiffness: Vec<_> = points.iter().map(PointRef::stiffness).collect();
-        let factors = TangentFactors::new(&stiffness, npl, remedies.ans, &eas_inv)
-            .map_err(|_| GeometryError::StiffnessNotPositiveDefinite)?;
+        let factors = TangentFactors::new(&stiffness, npl, remedies.ans, &eas_inv).map_err(|e| match e {
+            NotPositiveDefinite::InPlaneStiffness => GeometryError::StiffnessNotPositiveDefinite,
+            NotPositiveDefinite::EasBlock => GeometryError::EasSingular,
+        })?;
         let (mass8, weight8, mass) = mass_data(q0, section, c);
         Ok(ElementRef {
             thickness: c,
