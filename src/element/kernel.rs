@@ -33,7 +33,7 @@
 //!   are computed once per element (`AnsSamples`).
 
 use super::factors::PointFactors;
-use super::reference::{combine, strain, AnsSamples, ElementRef, Frames, PointRef};
+use super::reference::{point_derivatives, strain_of, AnsSamples, ElementRef, Frames, PointRef};
 use crate::math::*;
 
 /// Per-element scratch owned by the model, reused across calls (no allocation in the hot loop).
@@ -49,6 +49,11 @@ pub struct Workspace {
     ys: Vec<[f64; 24]>,
     /// With ANS: the transverse B rows of each in-plane position, of q and of qbar.
     bt: Vec<[f64; 24]>,
+    /// Per in-plane position: the derivative parts of u and of the rates (`PlanePosition::parts`)
+    /// and the force's parts (`add_force_parts`).
+    parts_u: Vec<[V3; 5]>,
+    parts_qd: Vec<[V3; 5]>,
+    parts_f: Vec<[V3; 5]>,
     /// Compute the strain energy (only when an output needs it).
     pub want_energy: bool,
 }
@@ -65,6 +70,9 @@ impl Workspace {
             xs: vec![[0.0; 24]; rows],
             ys: vec![[0.0; 24]; rows],
             bt: vec![[0.0; 24]; 6 * max_points],
+            parts_u: vec![[[0.0; 3]; 5]; max_points],
+            parts_qd: vec![[[0.0; 3]; 5]; max_points],
+            parts_f: vec![[[0.0; 3]; 5]; max_points],
             want_energy: true,
         }
     }
@@ -581,24 +589,23 @@ fn mat5_times<const F: bool>(m: &[[f64; 5]; 5], g: &[[f64; 24]; 5], f: f64) -> [
     x
 }
 
-/// The compatible parts of the force at one point, f_j += sum_c S_c d(eps_c)/dq_j (`sw`: the
-/// weighted stresses; with ANS the thickness and transverse shear parts are added per element).
+/// The compatible parts of the force at one point, `f_j += sum_c S_c d(eps_c)/dq_j` (`sw`: the
+/// weighted stresses; with ANS the thickness and transverse shear parts are added per element),
+/// added to the five parts `t` of its in-plane position (`PlanePosition::add_transposed`):
+/// `f_j = s_xi[j] P + s_eta[j] Q + s_zeta[j] R` with the point's coefficient vectors.
 #[inline(always)]
-fn compatible_force(f: &mut [f64; 24], pt: &PointRef, sw: &[f64; 6], r: &[V3; 3], ans: bool) {
-    let s = &pt.s;
-    let cx: [f64; 8] = array_of(|j| sw[0] * s[0][j] + sw[2] * s[1][j] + if ans { 0.0 } else { sw[4] * s[2][j] });
-    let ce: [f64; 8] = array_of(|j| sw[1] * s[1][j] + sw[2] * s[0][j] + if ans { 0.0 } else { sw[5] * s[2][j] });
-    let (cx, ce, rx, re) = (per_node(&cx), per_node(&ce), per_component(&r[0]), per_component(&r[1]));
-    if ans {
-        for col in 0..24 {
-            f[col] += cx[col] * rx[col] + ce[col] * re[col];
+fn add_force_parts(t: &mut [V3; 5], sw: &[f64; 6], r: &[V3; 3], zeta: f64, ans: bool) {
+    for d in 0..3 {
+        let (mut p, mut q) = (sw[0] * r[0][d] + sw[2] * r[1][d], sw[2] * r[0][d] + sw[1] * r[1][d]);
+        if !ans {
+            p += sw[4] * r[2][d];
+            q += sw[5] * r[2][d];
+            t[4][d] += sw[4] * r[0][d] + sw[5] * r[1][d] + sw[3] * r[2][d];
         }
-    } else {
-        let cz: [f64; 8] = array_of(|j| sw[3] * s[2][j] + sw[4] * s[0][j] + sw[5] * s[1][j]);
-        let (cz, rz) = (per_node(&cz), per_component(&r[2]));
-        for col in 0..24 {
-            f[col] += cx[col] * rx[col] + ce[col] * re[col] + cz[col] * rz[col];
-        }
+        t[0][d] += p;
+        t[1][d] += zeta * p;
+        t[2][d] += q;
+        t[3][d] += zeta * q;
     }
 }
 
@@ -694,12 +701,11 @@ impl Geometric {
     }
 }
 
-/// Strain rates d(eps)/dt = B(q) qd at one point, written out, with the rates of the mid-surface
-/// derivatives; with ANS, the thickness and shear rates interpolated from the per-element
+/// Strain rates d(eps)/dt = B(q) qd at one point from the derivatives `r` of q and `rd` of qd
+/// there (returned too); with ANS, the thickness and shear rates interpolated from the per-element
 /// samples (`rate_z`, `rate_s`).
 #[inline(always)]
-fn strain_rate(pt: &PointRef, r: &[V3; 3], qd: &[V3; 8], ans: Option<(&[f64; 4], &[f64; 4])>) -> ([V3; 3], [f64; 6]) {
-    let rd = [combine(&pt.s[0], qd), combine(&pt.s[1], qd), combine(&pt.s[2], qd)];
+fn strain_rate(pt: &PointRef, r: &[V3; 3], rd: [V3; 3], ans: Option<(&[f64; 4], &[f64; 4])>) -> ([V3; 3], [f64; 6]) {
     let mut rate = [
         dot(&r[0], &rd[0]),
         dot(&r[1], &rd[1]),
@@ -846,6 +852,13 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
         ws.want_energy = we;
     }
     let want_energy = ws.want_energy;
+    for (p, plane) in er.plane.iter().enumerate() {
+        ws.parts_u[p] = plane.parts(&u);
+        if damped {
+            ws.parts_qd[p] = plane.parts(qd);
+        }
+        ws.parts_f[p] = [[0.0; 3]; 5];
+    }
     let mut geo = Geometric::default();
     let mut ansf = AnsResultants::default();
     let fac = &er.factors;
@@ -870,13 +883,15 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
         let layer_rows = row;
         for (ip, pt) in pts.iter().enumerate() {
             let gi = l * npl + ip;
-            let (r, eps) = strain(&u, pt, samples.as_ref());
+            let du = point_derivatives(&ws.parts_u[ip % nip], pt.zeta);
+            let (r, eps) = strain_of(&du, pt, samples.as_ref());
             ws.r[gi] = r;
             let mut eff = eps;
             let mut rd = [[0.0; 3]; 3];
             if damped {
                 let rate;
-                (rd, rate) = strain_rate(pt, &r, qd, ans.then_some((&rate_z, &rate_s)));
+                let rdp = point_derivatives(&ws.parts_qd[ip % nip], pt.zeta);
+                (rd, rate) = strain_rate(pt, &r, rdp, ans.then_some((&rate_z, &rate_s)));
                 for k in 0..6 {
                     eff[k] += ad * rate[k];
                 }
@@ -1009,7 +1024,7 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
             let w = pt.w;
             let r = &ws.r[gi];
             let sw = [st[0] * w, st[1] * w, st[2] * w, st[3] * w, st[4] * w, st[5] * w];
-            compatible_force(&mut out.f, pt, &sw, r, ans);
+            add_force_parts(&mut ws.parts_f[ip % nip], &sw, r, pt.zeta, ans);
             if ans {
                 ansf.add(&sw, pt);
             }
@@ -1033,6 +1048,9 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
                 geo.add::<F>(&t, pt, ans);
             }
         }
+    }
+    for (plane, t) in er.plane.iter().zip(&ws.parts_f) {
+        plane.add_transposed(t, &mut out.f);
     }
     if let Some(rq) = &rows_q {
         ansf.add_force(&mut out.f, rq);

@@ -120,6 +120,7 @@ impl<'a> Recovery<'a> {
             r0: j,
             sv: super::shape::values(p.xi, p.eta),
             aw: super::reference::ans_weights(p.xi, p.eta),
+            zeta: p.zeta,
         };
         let (_, eps) = strain(&self.u, &geometry, self.samples.as_ref());
         let al = &self.alpha[p.layer];

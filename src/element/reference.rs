@@ -4,7 +4,7 @@
 //! gravity weights.
 
 use super::factors::{NotPositiveDefinite, PointStiffness, TangentFactors};
-use super::shape::{coefficient_vectors, gauss, position_vector, values};
+use super::shape::{coefficient_vectors, derivatives, gauss, position_vector, values};
 use crate::math::*;
 use crate::section::Section;
 
@@ -54,6 +54,9 @@ pub struct PointRef {
     pub sv: [f64; 4],
     /// ANS shear interpolation weights `ans_weights(xi, eta)`.
     pub aw: [f64; 4],
+    /// Thickness coordinate zeta of the point in the whole laminate (-1 to 1): the weight of
+    /// the gradient parts of its in-plane position's derivatives (`PlanePosition`).
+    pub zeta: f64,
 }
 
 impl PointRef {
@@ -61,6 +64,63 @@ impl PointRef {
     pub(crate) fn stiffness(&self) -> PointStiffness<'_> {
         PointStiffness { w: self.w, c: &self.c_par, cg: &self.cg_par, sv: &self.sv, aw: &self.aw }
     }
+}
+
+/// The in-plane shape data of one in-plane quadrature position, shared by the points of every
+/// ply there. The derivatives of a nodal field `x` at (xi, eta, zeta) are
+/// `x_xi = sum_k dS_k/dxi (x_2k + zeta h x_2k+1)`, `x_eta` likewise and
+/// `x_zeta = sum_k S_k h x_2k+1` (h = c/2): five parts per position ([`PlanePosition::parts`]),
+/// each point combining them with its zeta ([`point_derivatives`]), where the coefficient vectors
+/// of the point cost 72 multiply-adds. The internal force is the transpose: each point adds its
+/// stress terms to the five parts, spread over the nodes once per position
+/// ([`PlanePosition::add_transposed`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanePosition {
+    /// Over the corners k: dS_k/dxi, h dS_k/dxi, dS_k/deta, h dS_k/deta, h S_k (h in m).
+    pub rows: [[f64; 4]; 5],
+}
+
+/// Which nodal vector of corner k row `m` of [`PlanePosition::rows`] multiplies: the position
+/// `2k` (0) or the gradient `2k + 1` (1).
+const PART_NODE: [usize; 5] = [0, 1, 0, 1, 1];
+
+impl PlanePosition {
+    /// The position (xi, eta) of an element of total thickness `c` (m).
+    pub fn new(xi: f64, eta: f64, c: f64) -> Self {
+        let (s, (dx, de)) = (values(xi, eta), derivatives(xi, eta));
+        let h = 0.5 * c;
+        PlanePosition { rows: [dx, array_of(|k| h * dx[k]), de, array_of(|k| h * de[k]), array_of(|k| h * s[k])] }
+    }
+
+    /// The five parts of the derivatives of `x` here: `x_xi = p[0] + zeta p[1]`,
+    /// `x_eta = p[2] + zeta p[3]`, `x_zeta = p[4]`.
+    #[inline(always)]
+    pub fn parts(&self, x: &[V3; 8]) -> [V3; 5] {
+        array_of(|m| {
+            let (row, node) = (&self.rows[m], PART_NODE[m]);
+            array_of(|d| {
+                (row[0] * x[node][d] + row[1] * x[2 + node][d]) + (row[2] * x[4 + node][d] + row[3] * x[6 + node][d])
+            })
+        })
+    }
+
+    /// `f += sum_m rows[m] (x) t[m]` over the nodal vectors: the transpose of [`Self::parts`].
+    #[inline(always)]
+    pub fn add_transposed(&self, t: &[V3; 5], f: &mut [f64; 24]) {
+        for k in 0..4 {
+            for d in 0..3 {
+                let r = &self.rows;
+                f[6 * k + d] += r[0][k] * t[0][d] + r[2][k] * t[2][d];
+                f[6 * k + 3 + d] += r[1][k] * t[1][d] + r[3][k] * t[3][d] + r[4][k] * t[4][d];
+            }
+        }
+    }
+}
+
+/// A point's derivatives x_xi, x_eta, x_zeta from its in-plane position's parts and its `zeta`.
+#[inline(always)]
+pub fn point_derivatives(p: &[V3; 5], zeta: f64) -> [V3; 3] {
+    [array_of(|d| p[0][d] + zeta * p[1][d]), array_of(|d| p[2][d] + zeta * p[3][d]), p[4]]
 }
 
 /// Reference data of one element.
@@ -75,6 +135,8 @@ pub struct ElementRef {
     /// Number of in-plane points (`in_plane^2`); a layer's points are ordered thickness
     /// position first, so point `i` lies at in-plane position `i % points_in_plane`.
     pub points_in_plane: usize,
+    /// The in-plane positions' shape data (`points_in_plane` of them, in the points' order).
+    pub plane: Vec<PlanePosition>,
     /// Number of layers (each has its own 5 EAS parameters).
     pub layers: usize,
     /// Kelvin-Voigt coefficient (s).
@@ -245,8 +307,14 @@ impl AnsSamples {
 /// vectors. Returns the current derivatives r_xi, r_eta, r_zeta at the point too.
 #[inline(always)]
 pub(crate) fn strain(u: &[V3; 8], pt: &PointRef, ans: Option<&AnsSamples>) -> ([V3; 3], [f64; 6]) {
-    let (s, r0) = (&pt.s, &pt.r0);
-    let du = [combine(&s[0], u), combine(&s[1], u), combine(&s[2], u)];
+    let s = &pt.s;
+    strain_of(&[combine(&s[0], u), combine(&s[1], u), combine(&s[2], u)], pt, ans)
+}
+
+/// [`strain`] from the displacement derivatives `du` at the point (u_xi, u_eta, u_zeta).
+#[inline(always)]
+pub(crate) fn strain_of(du: &[V3; 3], pt: &PointRef, ans: Option<&AnsSamples>) -> ([V3; 3], [f64; 6]) {
+    let r0 = &pt.r0;
     let r = [add(&r0[0], &du[0]), add(&r0[1], &du[1]), add(&r0[2], &du[2])];
     let mut e = [
         0.5 * dprod(&r0[0], &du[0], &r0[0], &du[0]),
@@ -386,7 +454,7 @@ impl PlyFrame {
                 gcg[a][b] = (0..6).map(|k| g[k][a] * cg[k][b]).sum();
             }
         }
-        Ok(PointRef { s, w: wq * det, c_par, cg_par, gcg, r0: j, sv: values(xi, eta), aw: ans_weights(xi, eta) })
+        Ok(PointRef { s, w: wq * det, c_par, cg_par, gcg, r0: j, sv: values(xi, eta), aw: ans_weights(xi, eta), zeta })
     }
 
     /// The Jacobian, the strain transformation and the EAS modes at (xi, eta, zeta).
@@ -520,6 +588,7 @@ impl ElementRef {
             }
         }
         let npl = gp.len() * gp.len() * tp.len();
+        let plane = gp.iter().flat_map(|eta| gp.iter().map(move |xi| PlanePosition::new(*xi, *eta, c))).collect();
         let eas_inv = eas_inverses(&points, npl, section.layers.len())?;
         let stiffness: Vec<_> = points.iter().map(PointRef::stiffness).collect();
         let factors = TangentFactors::new(&stiffness, npl, remedies.ans, &eas_inv).map_err(|e| match e {
@@ -531,6 +600,7 @@ impl ElementRef {
             thickness: c,
             points_per_layer: npl,
             points_in_plane: gp.len() * gp.len(),
+            plane,
             layers: section.layers.len(),
             points,
             damping: section.damping,

@@ -3,7 +3,7 @@
 
 use super::Dof;
 use crate::element::factors::PointFactors;
-use crate::element::reference::{ElementRef, PointRef};
+use crate::element::reference::{ElementRef, PlanePosition, PointRef};
 use crate::math::V3;
 use crate::memory::Counts;
 use crate::scene::{LoadSpec, MeshSpec, Scene};
@@ -32,6 +32,7 @@ pub(super) fn counts(scene: &Scene) -> Counts {
         + layers * (size_of::<[[f64; 5]; 8]>() + size_of::<[[f64; 5]; 5]>());
     let element = size_of::<ElementRef>()
         + points * size_of::<PointRef>()
+        + scene.element.in_plane_points.pow(2) * size_of::<PlanePosition>()
         + layers * size_of::<[[f64; 5]; 5]>()
         + factors
         + size_of::<[usize; 4]>()
