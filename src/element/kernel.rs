@@ -898,17 +898,22 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
             }
             let w = pt.w;
             // s0 = C eff and h0 += w (C G)^T eff, as sums of rows (C is symmetric)
+            // (the point's (C G)^T eff is summed apart, so that h0's chain of dependent
+            // additions is one per point, not six)
             let mut s0 = [0.0; 6];
+            let mut hp = [0.0; 5];
             for (b, (cb, gb)) in pt.c_par.iter().zip(&pt.cg_par).enumerate() {
                 for a in 0..6 {
                     s0[a] = madd::<F>(cb[a], eff[b], s0[a]);
                 }
                 if eas {
-                    let we = w * eff[b];
                     for a in 0..5 {
-                        h0[a] = madd::<F>(we, gb[a], h0[a]);
+                        hp[a] = madd::<F>(gb[a], eff[b], hp[a]);
                     }
                 }
+            }
+            for a in 0..5 {
+                h0[a] = madd::<F>(w, hp[a], h0[a]);
             }
             if want_h {
                 let pf = &fac.points[gi];
