@@ -35,15 +35,28 @@ pub fn cli(args: &[String]) -> Result<(), String> {
 
 /// The element kernel: force and force + tangent per element call.
 /// `args[1]`, `args[2]`: calls per repeat (default 20,000) and timed repeats (default 7); one
-/// untimed warm-up repeat first (small counts for instruction counts under callgrind).
+/// untimed warm-up repeat first (small counts for instruction counts under callgrind); `args[3]`:
+/// only the undamped element of that many layers (for profiles of one case).
 pub fn kernels(args: &[String]) -> Result<(), String> {
     let calls = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(20000);
     let repeats = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(7);
+    let only: Option<usize> = match args.get(3) {
+        Some(s) => Some(
+            s.parse()
+                .ok()
+                .filter(|l| [1, 2].contains(l))
+                .ok_or(format!("bench kernels: layers must be 1 or 2, not '{s}'"))?,
+        ),
+        None => None,
+    };
     println!("| layers | damping | force (us/element) | force + tangent (us/element) | force + symmetric tangent (us/element) |");
     println!("|---|---|---|---|---|");
     let cell = |t: (f64, f64, f64)| format!("{:.2} (min {:.2}, max {:.2})", t.0, t.1, t.2);
     for layers in [1, 2] {
         for damping in [0.0, 0.05] {
+            if only.is_some_and(|o| o != layers || damping != 0.0) {
+                continue;
+            }
             let [f, k, ks] = kernel_timing(layers, damping, calls, repeats);
             let sym = if damping == 0.0 { "(the same)".to_string() } else { cell(ks) };
             println!("| {layers} | {damping} | {} | {} | {sym} |", cell(f), cell(k));

@@ -86,7 +86,7 @@ struct BenchArgs {
     /// What to measure.
     #[arg(value_enum, default_value_t = Bench::Kernels)]
     what: Bench,
-    /// Arguments of the benchmark (kernels: calls and repeats, e.g. `200 1`; scaling: sizes and threads, e.g. `8,16,32 1`; linear: sizes;
+    /// Arguments of the benchmark (kernels: calls, repeats and optionally only the undamped element of 1 or 2 layers, e.g. `200 1 1`; scaling: sizes and threads, e.g. `8,16,32 1`; linear: sizes;
     /// threads: element-loop sizes and iteration sizes, e.g. `4,8,16 16,32`; ordering: sizes; memory: sizes and damping, e.g. `16,32 0.05`).
     #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
     args: Vec<String>,
