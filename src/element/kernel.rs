@@ -122,12 +122,14 @@ impl AnsRows {
         for k in 0..4 {
             t[k] = scale(&x[2 * k + 1], c2);
         }
-        let a = &er.ans_s;
+        // (on the mid-surface r_xi, r_eta take only the positions, r_zeta only the gradients)
         let mut e = [[0.0; 24]; 4];
-        for (p, m) in [(0usize, 0usize), (1, 0), (2, 1), (3, 1)] {
-            for j in 0..8 {
+        for (p, ep) in e.iter_mut().enumerate() {
+            let [rm, rz] = &fx.rs[p];
+            for (k, a) in er.ans_t.iter().enumerate() {
                 for d in 0..3 {
-                    e[p][3 * j + d] = a[p][m][j] * fx.rs[p][2][d] + a[p][2][j] * fx.rs[p][m][d];
+                    ep[6 * k + d] = a[p] * rz[d];
+                    ep[6 * k + 3 + d] = a[4 + p] * rm[d];
                 }
             }
         }
@@ -773,8 +775,8 @@ impl ElementData {
             for k in 0..4 {
                 rate_z[k] = c2 * dot(&q[2 * k + 1], &qd[2 * k + 1]);
             }
-            let g = |p: usize, m: usize| dot(&fr.rs[p][m], &frd.rs[p][2]) + dot(&frd.rs[p][m], &fr.rs[p][2]);
-            rate_s = [g(0, 0), g(1, 0), g(2, 1), g(3, 1)];
+            let g = |p: usize| dot(&fr.rs[p][0], &frd.rs[p][1]) + dot(&frd.rs[p][0], &fr.rs[p][1]);
+            rate_s = array_of(g);
         }
         // weight of the symmetric material part B^T C B: stiffness plus the damping-rate part
         let fsym = ck + cd * ad;

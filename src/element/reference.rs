@@ -144,8 +144,9 @@ pub struct ElementRef {
     /// ANS shear sampling points: coefficient vectors at (0,-1), (0,1) for gamma_xz and
     /// (-1,0), (1,0) for gamma_yz (mid-surface).
     pub ans_s: [[[f64; 8]; 3]; 4],
-    /// `ans_s` transposed: `ans_t[j][3 p + m] = ans_s[p][m][j]` (for [`Frames::new`]).
-    pub ans_t: [[f64; 12]; 8],
+    /// The coefficients of `ans_s` that are not zero, transposed ([`transpose_ans`], for
+    /// [`Frames::new`]).
+    pub ans_t: [[f64; 8]; 4],
     pub remedies: Remedies,
     /// Reference nodal vectors.
     pub q0: [V3; 8],
@@ -200,45 +201,35 @@ pub const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (0, 1), (2, 2), (0, 2), 
 /// compatible in-plane terms at the point, ANS terms from the sampling points and corners.
 #[derive(Clone, Debug)]
 pub struct Frames {
-    /// r_xi, r_eta, r_zeta at the 4 ANS shear sampling points.
-    pub rs: [[V3; 3]; 4],
+    /// At the 4 ANS shear sampling points p: the derivative along the sample's direction
+    /// (r_xi at p = 0, 1; r_eta at p = 2, 3) and r_zeta, the two the ANS shear strain uses.
+    pub rs: [[V3; 2]; 4],
 }
 
-/// `ans_t[j][3 p + m] = ans_s[p][m][j]`.
-pub fn transpose_ans(ans_s: &[[[f64; 8]; 3]; 4]) -> [[f64; 12]; 8] {
-    let mut t = [[0.0; 12]; 8];
-    for (p, sp) in ans_s.iter().enumerate() {
-        for m in 0..3 {
-            for j in 0..8 {
-                t[j][3 * p + m] = sp[m][j];
-            }
-        }
-    }
-    t
+/// `ans_t[k][p] = ans_s[p][m_p][2k]` (m_p: xi at samples 0, 1, eta at 2, 3) and
+/// `ans_t[k][4 + p] = ans_s[p][2][2k + 1]`: the coefficients of the sampling points that are not
+/// zero (on the mid-surface, r_xi and r_eta take only the positions, r_zeta only the gradients).
+pub fn transpose_ans(ans_s: &[[[f64; 8]; 3]; 4]) -> [[f64; 8]; 4] {
+    array_of(|k| array_of(|i| if i < 4 { ans_s[i][i / 2][2 * k] } else { ans_s[i - 4][2][2 * k + 1] }))
 }
 
 impl Frames {
-    /// The 12 sampling-point derivatives of the field `q` from the transposed coefficients
-    /// (`ElementRef::ans_t`): a 12 x 8 by 8 x 3 product laid out so that the 12-long columns
-    /// vectorize; inlined so that it is compiled with the caller's SIMD features.
+    /// The sampling-point derivatives of the field `q` from the transposed coefficients
+    /// (`ElementRef::ans_t`): per component, the 8 derivatives as 4-long columns times the 8
+    /// nodal values; inlined so that it is compiled with the caller's SIMD features.
     #[inline(always)]
-    pub fn new(q: &[V3; 8], ans_t: &[[f64; 12]; 8]) -> Self {
-        let mut o = [[0.0; 12]; 3];
-        for j in 0..8 {
+    pub fn new(q: &[V3; 8], ans_t: &[[f64; 8]; 4]) -> Self {
+        let mut o = [[0.0; 8]; 3];
+        for (k, t) in ans_t.iter().enumerate() {
             for c in 0..3 {
-                let s = q[j][c];
-                for k in 0..12 {
-                    o[c][k] += ans_t[j][k] * s;
+                let (a, b) = (q[2 * k][c], q[2 * k + 1][c]);
+                for i in 0..4 {
+                    o[c][i] += t[i] * a;
+                    o[c][4 + i] += t[4 + i] * b;
                 }
             }
         }
-        let mut rs = [[[0.0; 3]; 3]; 4];
-        for p in 0..4 {
-            for m in 0..3 {
-                rs[p][m] = [o[0][3 * p + m], o[1][3 * p + m], o[2][3 * p + m]];
-            }
-        }
-        Frames { rs }
+        Frames { rs: array_of(|p| [array_of(|c| o[c][p]), array_of(|c| o[c][4 + p])]) }
     }
 
     /// The derivatives of the sum of the two fields (the derivatives are linear in the field).
@@ -296,8 +287,8 @@ impl AnsSamples {
         for k in 0..4 {
             zz[k] = h2 * dprod(&q0[2 * k + 1], &u[2 * k + 1], &q0[2 * k + 1], &u[2 * k + 1]);
         }
-        let g = |p: usize, m: usize| dprod(&f0.rs[p][m], &fu.rs[p][m], &f0.rs[p][2], &fu.rs[p][2]);
-        AnsSamples { zz, shear: [g(0, 0), g(1, 0), g(2, 1), g(3, 1)] }
+        let g = |p: usize| dprod(&f0.rs[p][0], &fu.rs[p][0], &f0.rs[p][1], &fu.rs[p][1]);
+        AnsSamples { zz, shear: array_of(g) }
     }
 }
 
