@@ -49,6 +49,9 @@ pub struct Workspace {
     ys: Vec<[f64; 24]>,
     /// With ANS: the transverse B rows of each in-plane position, of q and of qbar.
     bt: Vec<[f64; 24]>,
+    /// With ANS: the ANS rows of B(q), and of B(qbar) for the damped exact tangent.
+    rows_q: AnsRows,
+    rows_bar: AnsRows,
     /// Per in-plane position: the derivative parts of u and of the rates (`PlanePosition::parts`)
     /// and the force's parts (`add_force_parts`).
     parts_u: Vec<[V3; 5]>,
@@ -73,6 +76,8 @@ impl Workspace {
             parts_u: vec![[[0.0; 3]; 5]; max_points],
             parts_qd: vec![[[0.0; 3]; 5]; max_points],
             parts_f: vec![[[0.0; 3]; 5]; max_points],
+            rows_q: AnsRows::default(),
+            rows_bar: AnsRows::default(),
             want_energy: true,
         }
     }
@@ -104,7 +109,9 @@ pub enum KernelError {
 
 /// The ANS rows of the B-matrix of a nodal field `x`, as the per-element vectors every point
 /// combines: row 3 (thickness) is `sum_k S_k t_k` placed at the gradient block `2k+1`, row 4
-/// (`gamma_xz`) is `aw0 e_0 + aw1 e_1`, row 5 (`gamma_yz`) `aw2 e_2 + aw3 e_3`.
+/// (`gamma_xz`) is `aw0 e_0 + aw1 e_1`, row 5 (`gamma_yz`) `aw2 e_2 + aw3 e_3`. Kept in the
+/// workspace and overwritten per element (not moved about by value: 0.9 KB per field).
+#[derive(Clone, Debug, Default)]
 struct AnsRows {
     /// `c^2/4 x_{2k+1}`: d(corner thickness strain)/dx at block 2k+1.
     t: [V3; 4],
@@ -114,17 +121,15 @@ struct AnsRows {
 }
 
 impl AnsRows {
-    /// From the field's nodal vectors `x` and its derivatives `fx` at the sampling points.
+    /// Set from the field's nodal vectors `x` and its derivatives `fx` at the sampling points.
     #[inline(always)]
-    fn new(x: &[V3; 8], fx: &Frames, er: &ElementRef) -> Self {
+    fn set(&mut self, x: &[V3; 8], fx: &Frames, er: &ElementRef) {
         let c2 = 0.25 * er.thickness * er.thickness;
-        let mut t = [[0.0; 3]; 4];
         for k in 0..4 {
-            t[k] = scale(&x[2 * k + 1], c2);
+            self.t[k] = scale(&x[2 * k + 1], c2);
         }
         // (on the mid-surface r_xi, r_eta take only the positions, r_zeta only the gradients)
-        let mut e = [[0.0; 24]; 4];
-        for (p, ep) in e.iter_mut().enumerate() {
+        for (p, ep) in self.e.iter_mut().enumerate() {
             let [rm, rz] = &fx.rs[p];
             for (k, a) in er.ans_t.iter().enumerate() {
                 for d in 0..3 {
@@ -133,7 +138,6 @@ impl AnsRows {
                 }
             }
         }
-        AnsRows { t, e }
     }
 
     /// The shear-sampling rows of `A`, written to `a[4..8]` for the tangent's product (the
@@ -729,14 +733,14 @@ fn strain_rate(pt: &PointRef, r: &[V3; 3], rd: [V3; 3], ans: Option<(&[f64; 4], 
 struct ElementData {
     /// Nodal displacements q - q0.
     u: [V3; 8],
-    /// ANS strain samples and the ANS rows of B(q) (with ANS).
+    /// ANS strain samples (with ANS), and whether the ANS rows of B(q) were set.
     samples: Option<AnsSamples>,
-    rows_q: Option<AnsRows>,
+    rows_q: bool,
     /// ANS strain rates at the thickness and shear samples (damped, with ANS).
     rate_z: [f64; 4],
     rate_s: [f64; 4],
-    /// ANS rows of B(qbar) for the damped tangent.
-    rows_bar: Option<AnsRows>,
+    /// Whether the ANS rows of B(qbar) were set (the damped exact tangent).
+    rows_bar: bool,
     /// Weight of the symmetric material part B^T C B: stiffness plus the damping-rate part.
     fsym: f64,
     /// Weight of the velocities in qbar.
@@ -745,7 +749,8 @@ struct ElementData {
 
 impl ElementData {
     #[inline(always)]
-    fn new(er: &ElementRef, req: &EvalRequest) -> ElementData {
+    /// Also sets the ANS rows of B(q) and B(qbar) in `rows` where they are used.
+    fn new(er: &ElementRef, req: &EvalRequest, rows: (&mut AnsRows, &mut AnsRows)) -> ElementData {
         let EvalRequest { q, qd, ck, cd, want_tangent: want_h, symmetric } = *req;
         let ad = er.damping;
         let damped = ad != 0.0;
@@ -761,10 +766,10 @@ impl ElementData {
             let fu = Frames::new(&u, &er.ans_t);
             let fr = er.frames0.plus(&fu);
             let samples = AnsSamples::new(&er.q0, &u, &er.frames0, &fu, er.thickness);
-            let rows_q = AnsRows::new(q, &fr, er);
-            (Some(fr), Some(samples), Some(rows_q))
+            rows.0.set(q, &fr, er);
+            (Some(fr), Some(samples), true)
         } else {
-            (None, None, None)
+            (None, None, false)
         };
         // ANS strain rates are bilinear in (q, qd) at the samples: per element too.
         let mut rate_z = [0.0; 4];
@@ -790,12 +795,11 @@ impl ElementData {
                 }
             }
             if ans {
-                Some(AnsRows::new(&qbar, &Frames::new(&qbar, &er.ans_t), er))
-            } else {
-                None
+                rows.1.set(&qbar, &Frames::new(&qbar, &er.ans_t), er);
             }
+            ans
         } else {
-            None
+            false
         };
         ElementData { u, samples, rows_q, rate_z, rate_s, rows_bar, fsym, kd }
     }
@@ -835,7 +839,6 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
     let damped = ad != 0.0;
     let ans = er.remedies.ans;
     let eas = er.remedies.eas;
-    let ElementData { u, samples, rows_q, rate_z, rate_s, rows_bar, fsym, kd } = ElementData::new(er, req);
     // symmetric (upper chunks + mirror) unless the velocity term makes it non-symmetric
     let sym = !damped || symmetric;
 
@@ -854,6 +857,10 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
         ws.want_energy = we;
     }
     let want_energy = ws.want_energy;
+    let data = ElementData::new(er, req, (&mut ws.rows_q, &mut ws.rows_bar));
+    let ElementData { u, samples, rate_z, rate_s, fsym, kd, .. } = data;
+    let rows_q = data.rows_q.then_some(&ws.rows_q);
+    let rows_bar = data.rows_bar.then_some(&ws.rows_bar);
     for (p, plane) in er.plane.iter().enumerate() {
         ws.parts_u[p] = plane.parts(&u);
         if damped {
@@ -864,9 +871,9 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
     let mut geo = Geometric::default();
     let mut ansf = AnsResultants::default();
     let fac = &er.factors;
-    if let (true, Some(rq)) = (want_h, &rows_q) {
+    if let (true, Some(rq)) = (want_h, rows_q) {
         rq.store(&mut ws.xs);
-        match (sym, &rows_bar) {
+        match (sym, rows_bar) {
             (true, _) => rq.d_times::<F>(&fac.d, fsym, &mut ws.ys[..8]),
             (false, Some(rb)) => rb.d_times::<F>(&fac.d, 1.0, &mut ws.ys[..8]),
             (false, None) => unreachable!("the damped exact tangent builds the ANS rows of qbar"),
@@ -925,9 +932,9 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
                 // 0..3 nip, of qbar after), set at the first layer's points; without, the point's
                 let pos = 3 * (ip % nip);
                 if ans && gi < nip {
-                    b_transverse(pt, &r, rows_q.as_ref(), rows3(&mut ws.bt, pos));
+                    b_transverse(pt, &r, rows_q, rows3(&mut ws.bt, pos));
                     if !sym {
-                        b_transverse(pt, &r, rows_bar.as_ref(), rows3(&mut ws.bt, 3 * nip + pos));
+                        b_transverse(pt, &r, rows_bar, rows3(&mut ws.bt, 3 * nip + pos));
                     }
                 }
                 let bt_point;
@@ -979,10 +986,10 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
             // G1 from the layer's rows and the ANS rows it shares, with their fixed weights
             let weights = &fac.row_weights[l * npl * per_point..(l + 1) * npl * per_point];
             add_weighted_rows::<F, W>(&mut g1, weights, &ws.xs[layer_rows..row]);
-            if let Some(rq) = &rows_q {
+            if let Some(rq) = rows_q {
                 rq.add_weighted::<F, W>(&mut g1, &fac.a_weights[l]);
             }
-            if let (false, Some(rb)) = (sym, &rows_bar) {
+            if let (false, Some(rb)) = (sym, rows_bar) {
                 add_weighted_rows::<F, W>(&mut gbar, weights, &ws.ys[layer_rows..row]);
                 rb.add_weighted::<F, W>(&mut gbar, &fac.a_weights[l]);
             }
@@ -1059,7 +1066,7 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
     for (plane, t) in er.plane.iter().zip(&ws.parts_f) {
         plane.add_transposed(t, &mut out.f);
     }
-    if let Some(rq) = &rows_q {
+    if let Some(rq) = rows_q {
         ansf.add_force(&mut out.f, rq);
     }
     if want_h {
@@ -1072,7 +1079,7 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
         } else {
             store_xt_y::<F, W, false>(&mut out.h, x, y);
         }
-        if let Some(rq) = &rows_q {
+        if let Some(rq) = rows_q {
             rq.add_thickness_rows::<F>(&mut out.h, &ws.ys[..4], sym);
         }
         geo.finish(&mut out.h, er, ans, sym);
