@@ -52,6 +52,9 @@ pub struct Workspace {
     /// With ANS: the ANS rows of B(q), and of B(qbar) for the damped exact tangent.
     rows_q: AnsRows,
     rows_bar: AnsRows,
+    /// Without ANS, for the damped exact tangent: a layer's EAS coupling of B(qbar), summed
+    /// over its points.
+    gbar: [[f64; 24]; 5],
     /// Per in-plane position: the derivative parts of u and of the rates (`PlanePosition::parts`)
     /// and the force's parts (`add_force_parts`).
     parts_u: Vec<[V3; 5]>,
@@ -78,6 +81,7 @@ impl Workspace {
             parts_f: vec![[[0.0; 3]; 5]; max_points],
             rows_q: AnsRows::default(),
             rows_bar: AnsRows::default(),
+            gbar: [[0.0; 24]; 5],
             want_energy: true,
         }
     }
@@ -150,7 +154,7 @@ impl AnsRows {
     /// `g += sum_m aw[m]^T A_m` (5x24) over the eight rows `A` of the field.
     #[inline(always)]
     fn add_weighted<const F: bool, const W: usize>(&self, g: &mut [[f64; 24]; 5], aw: &[[f64; 5]; 8]) {
-        add_weighted_rows::<F, W>(g, &aw[4..8], &self.e);
+        add_weighted_rows::<F, W, false>(g, &aw[4..8], &self.e);
         for k in 0..4 {
             for b in 0..5 {
                 for d in 0..3 {
@@ -515,17 +519,21 @@ fn mat3_rows<const F: bool>(m: &[[f64; 3]; 3], f: f64, b: &[[f64; 24]; 3], y: &m
     }
 }
 
-/// `g += sum_k wg[k]^T x[k]` (5x24) over the rows of `x` and their weights `wg`, in column
-/// chunks of two vector widths (10 accumulators).
+/// `g += sum_k wg[k]^T x[k]` (5x24) over the rows of `x` and their weights `wg` (`g =` when
+/// `STORE`: no zeroing first), in column chunks of two vector widths (10 accumulators).
 #[inline(always)]
-fn add_weighted_rows<const F: bool, const W: usize>(g: &mut [[f64; 24]; 5], wg: &[[f64; 5]], x: &[[f64; 24]]) {
+fn add_weighted_rows<const F: bool, const W: usize, const STORE: bool>(
+    g: &mut [[f64; 24]; 5],
+    wg: &[[f64; 5]],
+    x: &[[f64; 24]],
+) {
     let step = if W == 4 { 8 } else { W };
     let mut j0 = 0;
     while j0 < 24 {
         if step == 8 {
-            weighted_rows_chunk::<F, 8>(g, wg, x, j0);
+            weighted_rows_chunk::<F, 8, STORE>(g, wg, x, j0);
         } else {
-            weighted_rows_chunk::<F, W>(g, wg, x, j0);
+            weighted_rows_chunk::<F, W, STORE>(g, wg, x, j0);
         }
         j0 += step;
     }
@@ -533,7 +541,7 @@ fn add_weighted_rows<const F: bool, const W: usize>(g: &mut [[f64; 24]; 5], wg: 
 
 /// One `C`-column chunk of [`add_weighted_rows`], accumulated in registers.
 #[inline(always)]
-fn weighted_rows_chunk<const F: bool, const C: usize>(
+fn weighted_rows_chunk<const F: bool, const C: usize, const STORE: bool>(
     g: &mut [[f64; 24]; 5],
     wg: &[[f64; 5]],
     x: &[[f64; 24]],
@@ -550,7 +558,7 @@ fn weighted_rows_chunk<const F: bool, const C: usize>(
     }
     for b in 0..5 {
         for m in 0..C {
-            g[b][j0 + m] += acc[b][m];
+            g[b][j0 + m] = if STORE { acc[b][m] } else { g[b][j0 + m] + acc[b][m] };
         }
     }
 }
@@ -886,9 +894,9 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
         let pts = &er.points[l * npl..(l + 1) * npl];
         let kinv = &er.eas_inv[l];
         let mut h0 = [0.0; 5];
-        // G1 = sum w (T^T C G)^T B(q); Gbar the same with B(qbar) (damped tangent)
-        let mut g1 = [[0.0; 24]; 5];
-        let mut gbar = [[0.0; 24]; 5];
+        if want_h && eas && !sym && !ans {
+            ws.gbar = [[0.0; 24]; 5];
+        }
         let layer_rows = row;
         for (ip, pt) in pts.iter().enumerate() {
             let gi = l * npl + ip;
@@ -973,7 +981,7 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
                         mat3_rows::<F>(&pf.ws, 1.0, bt_bar, rows3(&mut ws.ys, row + 3));
                         if eas {
                             // (with ANS Gbar follows from the rows of Y, as G1 from those of X)
-                            add_cgt_b::<F>(&mut gbar, &pt.cg_par, bbar_rows, w);
+                            add_cgt_b::<F>(&mut ws.gbar, &pt.cg_par, bbar_rows, w);
                         }
                     }
                 }
@@ -983,42 +991,44 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
             ws.stress0[gi] = s0;
         }
         if want_h && eas {
-            // G1 from the layer's rows and the ANS rows it shares, with their fixed weights
+            // The condensation -G1^T kaa^-1 Gbar as 5 more rows of X and Y, G1 = sum w (T^T C G)^T
+            // B(q) and Gbar the same with B(qbar) (fsym G1 when symmetric). The rows' fixed
+            // weights give M^T G1 and M^T Gbar (kaa^-1 = M M^T): from the layer's rows and the
+            // ANS rows it shares; Gbar of compatible transverse strains is the plain sum,
+            // multiplied here.
             let weights = &fac.row_weights[l * npl * per_point..(l + 1) * npl * per_point];
-            add_weighted_rows::<F, W>(&mut g1, weights, &ws.xs[layer_rows..row]);
+            let (xs_done, xs_rest) = ws.xs.split_at_mut(row);
+            let g1 = xs_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
+            add_weighted_rows::<F, W, true>(g1, weights, &xs_done[layer_rows..]);
             if let Some(rq) = rows_q {
-                rq.add_weighted::<F, W>(&mut g1, &fac.a_weights[l]);
+                rq.add_weighted::<F, W>(g1, &fac.a_weights[l]);
             }
-            if let (false, Some(rb)) = (sym, rows_bar) {
-                add_weighted_rows::<F, W>(&mut gbar, weights, &ws.ys[layer_rows..row]);
-                rb.add_weighted::<F, W>(&mut gbar, &fac.a_weights[l]);
+            let (ys_done, ys_rest) = ws.ys.split_at_mut(row);
+            let y = ys_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
+            match (sym, rows_bar) {
+                (true, _) => {
+                    for (yr, gr) in y.iter_mut().zip(g1.iter()) {
+                        for (yv, gv) in yr.iter_mut().zip(gr) {
+                            *yv = -fsym * gv;
+                        }
+                    }
+                }
+                (false, Some(rb)) => {
+                    add_weighted_rows::<F, W, true>(y, weights, &ys_done[layer_rows..]);
+                    rb.add_weighted::<F, W>(y, &fac.a_weights[l]);
+                    for yv in y.iter_mut().flatten() {
+                        *yv = -*yv;
+                    }
+                }
+                (false, None) => *y = mat5_times::<F>(&fac.eas_mt[l], &ws.gbar, -1.0),
             }
+            row += 5;
         }
         // Exact EAS solve: h0 + kaa alpha = 0.
         let mut al = [0.0; 5];
         if eas {
             for a in 0..5 {
                 al[a] = -(0..5).map(|b| kinv[a][b] * h0[b]).sum::<f64>();
-            }
-            if want_h {
-                // the condensation -G1^T kaa^-1 Gbar (Gbar = fsym G1 undamped) as 5 more rows:
-                // the weights give M^T G1 and M^T Gbar (kaa^-1 = M M^T); Gbar of compatible
-                // transverse strains is the plain sum, multiplied here
-                let x = if !sym && !ans {
-                    mat5_times::<F>(&fac.eas_mt[l], &gbar, -1.0)
-                } else {
-                    let (g, f) = if sym { (&g1, -fsym) } else { (&gbar, -1.0) };
-                    let mut x = [[0.0; 24]; 5];
-                    for (xr, gr) in x.iter_mut().zip(g) {
-                        for (xv, gv) in xr.iter_mut().zip(gr) {
-                            *xv = f * gv;
-                        }
-                    }
-                    x
-                };
-                ws.xs[row..row + 5].copy_from_slice(&g1);
-                ws.ys[row..row + 5].copy_from_slice(&x);
-                row += 5;
             }
         }
         if l < alpha.len() {
