@@ -31,6 +31,10 @@
 //!   three rows of X per point and five EAS rows, against six per point without ANS. The shape
 //!   values and ANS weights of each point are stored in `PointRef`, and the ANS strain samples
 //!   are computed once per element (`AnsSamples`).
+//! - The points' derivatives of u (and of the rates) are five parts per in-plane position
+//!   (`PlanePosition`) combined with the point's zeta, and the compatible internal force is
+//!   summed in the same parts and spread over the nodes once per position: the in-plane shape
+//!   data is worked once per position, not once per point of every ply.
 
 use super::factors::PointFactors;
 use super::reference::{point_derivatives, strain_of, AnsSamples, ElementRef, Frames, PointRef};
