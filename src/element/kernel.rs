@@ -760,8 +760,8 @@ struct ElementData {
 }
 
 impl ElementData {
-    #[inline(always)]
     /// Also sets the ANS rows of B(q) and B(qbar) in `rows` where they are used.
+    #[inline(always)]
     fn new(er: &ElementRef, req: &EvalRequest, rows: (&mut AnsRows, &mut AnsRows)) -> ElementData {
         let EvalRequest { q, qd, ck, cd, want_tangent: want_h, symmetric } = *req;
         let ad = er.damping;

@@ -438,3 +438,40 @@ fn factored_rows_reproduce_the_material_tangent_and_eas_coupling() {
         assert!(size > 1e3 && diff < 1e-12 * size, "EAS coupling of layer {l}: {diff:e} of {size:e}");
     }
 }
+
+/// The in-plane positions' five derivative parts, combined with each point's zeta, give the
+/// derivatives of the point's own coefficient vectors, and spreading parts over the nodes is
+/// their transpose (`<spread(t), x> = sum_m <t_m, parts_m(x)>`), for a 3x3 in-plane rule with
+/// three points per ply through the thickness.
+#[test]
+fn plane_positions_reproduce_the_points_derivatives() {
+    use super::reference::{combine, point_derivatives};
+    let q0 = curved_element();
+    let quad = Quadrature { in_plane: 3, thickness: 3 };
+    let er = ElementRef::new(&q0, &two_layer_section(0.0), quad, Remedies::default()).unwrap();
+    assert_eq!(er.plane.len(), 9);
+    let x = deformed(&q0);
+    let mut err = 0.0f64;
+    for (i, pt) in er.points.iter().enumerate() {
+        let parts = er.plane[i % er.points_in_plane].parts(&x);
+        let r = point_derivatives(&parts, pt.zeta);
+        for m in 0..3 {
+            let expected = combine(&pt.s[m], &x);
+            err = err.max(norm(&sub(&r[m], &expected)) / norm(&expected));
+        }
+    }
+    assert!(err < 1e-14, "derivatives from the parts: relative error {err:.2e}");
+    let mut seed = 7u64;
+    for plane in &er.plane {
+        let t: [V3; 5] = std::array::from_fn(|_| {
+            let v = row(&mut seed);
+            [v[0], v[1], v[2]]
+        });
+        let mut f = [0.0; 24];
+        plane.add_transposed(&t, &mut f);
+        let lhs: f64 = (0..24).map(|c| f[c] * x[c / 3][c % 3]).sum();
+        let parts = plane.parts(&x);
+        let rhs: f64 = (0..5).map(|m| dot(&t[m], &parts[m])).sum();
+        assert!((lhs - rhs).abs() <= 1e-13 * rhs.abs().max(1.0), "{lhs} against {rhs}");
+    }
+}
