@@ -706,10 +706,11 @@ def write_report(ctx):
     w("```")
     w("")
     if ctx["fresh"] >= ctx["nruns"]:
-        w(f"The last run took {ctx['elapsed'] / 60:.1f} min ({ctx['nruns']} distinct settings, all run afresh) on the "
-          "machine below.")
+        w(f"The last run, on {ctx['date']} at commit {ctx['commit']}, took {ctx['elapsed'] / 60:.1f} min "
+          f"({ctx['nruns']} distinct settings, all run afresh) on the machine below.")
     else:
-        w(f"The last run took {ctx['elapsed'] / 60:.1f} min, but took {ctx['nruns'] - ctx['fresh']} of its "
+        w(f"The last run, on {ctx['date']} at commit {ctx['commit']}, took {ctx['elapsed'] / 60:.1f} min, but "
+          f"took {ctx['nruns'] - ctx['fresh']} of its "
           f"{ctx['nruns']} settings from a `--cache` file; a fresh run takes longer.")
     w("")
     # ---------------- summary
@@ -1143,6 +1144,14 @@ def preset_notes(ctx):
 
 # ---------------------------------------------------------------------------------------------
 
+def source_commit():
+    """The checkout's commit (short hash), marked `+changes` when tracked files differ from it."""
+    def git(*a):
+        return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    head = git("rev-parse", "--short", "HEAD") or "unknown"
+    return head + ("+changes" if git("status", "--porcelain", "--untracked-files=no") else "")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cache", help="JSON file to keep and reuse raw run results (default: none)")
@@ -1158,7 +1167,8 @@ def main():
     with tempfile.TemporaryDirectory(prefix="ancf-study-") as tmp:
         R = Runner(tmp, cache=args.cache, reps=args.reps, long_run=args.long)
         ctx = dict(cpu=cpu_name(), ncpu=os.cpu_count(), load0=load0, long_run=args.long,
-                   os=f"{platform.system()} {platform.release()}")
+                   os=f"{platform.system()} {platform.release()}", date=time.strftime("%Y-%m-%d"),
+                   commit=source_commit())
         ctx["static"] = study_static(R)
         ctx["static_rich"] = static_richardson(ctx["static"][0])
         ctx["dynamic"] = study_dynamic(R)
