@@ -118,11 +118,15 @@ pub enum KernelError {
 /// The ANS rows of the B-matrix of a nodal field `x`, as the per-element vectors every point
 /// combines: row 3 (thickness) is `sum_k S_k t_k` placed at the gradient block `2k+1`, row 4
 /// (`gamma_xz`) is `aw0 e_0 + aw1 e_1`, row 5 (`gamma_yz`) `aw2 e_2 + aw3 e_3`. Kept in the
-/// workspace and overwritten per element (not moved about by value: 0.9 KB per field).
+/// workspace and overwritten per element (not moved about by value: 1.6 KB per field).
 #[derive(Clone, Debug, Default)]
 struct AnsRows {
     /// `c^2/4 x_{2k+1}`: d(corner thickness strain)/dx at block 2k+1.
     t: [V3; 4],
+    /// The same as full rows of 24 columns (`t[k]` at the columns of block 2k+1, zero
+    /// elsewhere), for the products that take whole rows in vectors. Only the nonzero entries
+    /// are written per element: the zeros stay from the workspace's construction.
+    td: [[f64; 24]; 4],
     /// d(r_m . r_zeta)/dx at sampling point p (m = xi for p = 0, 1, eta for p = 2, 3), all
     /// 24 columns.
     e: [[f64; 24]; 4],
@@ -135,6 +139,7 @@ impl AnsRows {
         let c2 = 0.25 * er.thickness * er.thickness;
         for k in 0..4 {
             self.t[k] = scale(&x[2 * k + 1], c2);
+            self.td[k][6 * k + 3..6 * k + 6].copy_from_slice(&self.t[k]);
         }
         // (on the mid-surface r_xi, r_eta take only the positions, r_zeta only the gradients)
         for (p, ep) in self.e.iter_mut().enumerate() {
@@ -155,20 +160,6 @@ impl AnsRows {
         a[4..8].copy_from_slice(&self.e);
     }
 
-    /// `g += sum_m aw[m]^T A_m` (5x24) over the eight rows `A` of the field.
-    #[inline(always)]
-    fn add_weighted<const F: bool, const W: usize>(&self, g: &mut [[f64; 24]; 5], aw: &[[f64; 5]; 8]) {
-        add_weighted_rows::<F, W, false>(g, &aw[4..8], &self.e);
-        for k in 0..4 {
-            for b in 0..5 {
-                for d in 0..3 {
-                    let col = 6 * k + 3 + d;
-                    g[b][col] = madd::<F>(aw[k][b], self.t[k][d], g[b][col]);
-                }
-            }
-        }
-    }
-
     /// The corner thickness rows' part of the tangent's product `X^T Y`: row `k` of `A` holds
     /// `t[k]` at the columns of nodal vector `2k + 1`, so it adds `t[k][d] y[k]` to three rows
     /// of `h` (from the diagonal on when only the upper triangle is kept).
@@ -185,25 +176,34 @@ impl AnsRows {
         }
     }
 
-    /// `y[..8] = f d A` for the 8x8 `d` (the thickness rows have three entries each).
+    /// `y[..8] = f d A` for the 8x8 `d`, on whole rows (the thickness rows as `td`: vector
+    /// arithmetic only, no scalar updates of the stored rows).
     #[inline(always)]
     fn d_times<const F: bool>(&self, d: &[[f64; 8]; 8], f: f64, y: &mut [[f64; 24]]) {
-        let e = &self.e;
+        let (e, td) = (&self.e, &self.td);
         for (k, yk) in y[..8].iter_mut().enumerate() {
             let dk: [f64; 8] = array_of(|m| f * d[k][m]);
             for col in 0..24 {
-                yk[col] = madd::<F>(
+                let a = madd::<F>(
+                    dk[3],
+                    td[3][col],
+                    madd::<F>(dk[2], td[2][col], madd::<F>(dk[1], td[1][col], dk[0] * td[0][col])),
+                );
+                let b = madd::<F>(
                     dk[7],
                     e[3][col],
                     madd::<F>(dk[6], e[2][col], madd::<F>(dk[5], e[1][col], dk[4] * e[0][col])),
                 );
-            }
-            for m in 0..4 {
-                for c in 0..3 {
-                    yk[6 * m + 3 + c] = madd::<F>(dk[m], self.t[m][c], yk[6 * m + 3 + c]);
-                }
+                yk[col] = a + b;
             }
         }
+    }
+
+    /// The eight rows of `A` in order (thickness rows 0..4, shear-sampling rows 4..8), as two
+    /// segments of whole rows.
+    #[inline(always)]
+    fn rows(&self) -> [Rows<'_>; 2] {
+        [&self.td, &self.e]
     }
 }
 
@@ -240,14 +240,9 @@ fn per_component(v: &V3) -> [f64; 24] {
 fn b_transverse(pt: &PointRef, r: &[V3; 3], ans: Option<&AnsRows>, b: &mut [[f64; 24]; 3]) {
     if let Some(ar) = ans {
         let (sv, w) = (&pt.sv, &pt.aw);
-        for k in 0..4 {
-            for d in 0..3 {
-                b[0][6 * k + d] = 0.0;
-                b[0][6 * k + 3 + d] = sv[k] * ar.t[k][d];
-            }
-        }
-        let e = &ar.e;
+        let (e, td) = (&ar.e, &ar.td);
         for col in 0..24 {
+            b[0][col] = sv[0] * td[0][col] + sv[1] * td[1][col] + sv[2] * td[2][col] + sv[3] * td[3][col];
             b[1][col] = w[0] * e[0][col] + w[1] * e[1][col];
             b[2][col] = w[2] * e[2][col] + w[3] * e[3][col];
         }
@@ -523,46 +518,61 @@ fn mat3_rows<const F: bool>(m: &[[f64; 3]; 3], f: f64, b: &[[f64; 24]; 3], y: &m
     }
 }
 
-/// `g += sum_k wg[k]^T x[k]` (5x24) over the rows of `x` and their weights `wg` (`g =` when
-/// `STORE`: no zeroing first), in column chunks of two vector widths (10 accumulators).
+/// Rows of X or Y, and rows with their EAS weights (one segment of [`weighted_rows`]).
+type Rows<'a> = &'a [[f64; 24]];
+type WeightedSegment<'a> = (&'a [[f64; 5]], Rows<'a>);
+
+/// Where [`weighted_rows`] puts its sum `g`: `g` itself, `f g`, or both.
+struct WeightedOut<'a> {
+    g: Option<&'a mut [[f64; 24]; 5]>,
+    scaled: Option<(&'a mut [[f64; 24]; 5], f64)>,
+}
+
+/// `g = sum_k wg[k]^T x[k]` (5x24) over the rows `x` of the segments and their weights `wg`
+/// (a segment's weights are read in order with its rows), stored as `out` asks (no zeroing
+/// first); in column chunks of two vector widths (10 accumulators).
 #[inline(always)]
-fn add_weighted_rows<const F: bool, const W: usize, const STORE: bool>(
-    g: &mut [[f64; 24]; 5],
-    wg: &[[f64; 5]],
-    x: &[[f64; 24]],
-) {
+fn weighted_rows<const F: bool, const W: usize, const S: usize>(segments: [WeightedSegment; S], out: &mut WeightedOut) {
     let step = if W == 4 { 8 } else { W };
     let mut j0 = 0;
     while j0 < 24 {
         if step == 8 {
-            weighted_rows_chunk::<F, 8, STORE>(g, wg, x, j0);
+            weighted_rows_chunk::<F, 8, S>(&segments, out, j0);
         } else {
-            weighted_rows_chunk::<F, W, STORE>(g, wg, x, j0);
+            weighted_rows_chunk::<F, W, S>(&segments, out, j0);
         }
         j0 += step;
     }
 }
 
-/// One `C`-column chunk of [`add_weighted_rows`], accumulated in registers.
+/// One `C`-column chunk of [`weighted_rows`], accumulated in registers.
 #[inline(always)]
-fn weighted_rows_chunk<const F: bool, const C: usize, const STORE: bool>(
-    g: &mut [[f64; 24]; 5],
-    wg: &[[f64; 5]],
-    x: &[[f64; 24]],
+fn weighted_rows_chunk<const F: bool, const C: usize, const S: usize>(
+    segments: &[WeightedSegment; S],
+    out: &mut WeightedOut,
     j0: usize,
 ) {
     assert!(j0 + C <= 24);
     let mut acc = [[0.0; C]; 5];
-    for (wk, xk) in wg.iter().zip(x) {
-        for b in 0..5 {
-            for m in 0..C {
-                acc[b][m] = madd::<F>(wk[b], xk[j0 + m], acc[b][m]);
+    for (wg, x) in segments {
+        for (wk, xk) in wg.iter().zip(x.iter()) {
+            for b in 0..5 {
+                for m in 0..C {
+                    acc[b][m] = madd::<F>(wk[b], xk[j0 + m], acc[b][m]);
+                }
             }
         }
     }
-    for b in 0..5 {
-        for m in 0..C {
-            g[b][j0 + m] = if STORE { acc[b][m] } else { g[b][j0 + m] + acc[b][m] };
+    if let Some(g) = &mut out.g {
+        for b in 0..5 {
+            g[b][j0..j0 + C].copy_from_slice(&acc[b]);
+        }
+    }
+    if let Some((y, f)) = &mut out.scaled {
+        for b in 0..5 {
+            for m in 0..C {
+                y[b][j0 + m] = *f * acc[b][m];
+            }
         }
     }
 }
@@ -1000,31 +1010,31 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
             // weights give M^T G1 and M^T Gbar (kaa^-1 = M M^T): from the layer's rows and the
             // ANS rows it shares; Gbar of compatible transverse strains is the plain sum,
             // multiplied here.
+            // (with ANS the eight rows of A first, then the layer's rows)
             let weights = &fac.row_weights[l * npl * per_point..(l + 1) * npl * per_point];
+            let aw: &[[f64; 5]] = if ans { &fac.a_weights[l] } else { &[] };
             let (xs_done, xs_rest) = ws.xs.split_at_mut(row);
             let g1 = xs_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
-            add_weighted_rows::<F, W, true>(g1, weights, &xs_done[layer_rows..]);
-            if let Some(rq) = rows_q {
-                rq.add_weighted::<F, W>(g1, &fac.a_weights[l]);
-            }
             let (ys_done, ys_rest) = ws.ys.split_at_mut(row);
             let y = ys_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
+            let [qt, qe] = rows_q.map_or([&[][..], &[][..]], AnsRows::rows);
+            let segments = |t, e, layer| [(&aw[..aw.len().min(4)], t), (&aw[aw.len().min(4)..], e), (weights, layer)];
+            let x_segments = segments(qt, qe, &xs_done[layer_rows..]);
             match (sym, rows_bar) {
                 (true, _) => {
-                    for (yr, gr) in y.iter_mut().zip(g1.iter()) {
-                        for (yv, gv) in yr.iter_mut().zip(gr) {
-                            *yv = -fsym * gv;
-                        }
-                    }
+                    let mut out = WeightedOut { g: Some(g1), scaled: Some((y, -fsym)) };
+                    weighted_rows::<F, W, 3>(x_segments, &mut out);
                 }
                 (false, Some(rb)) => {
-                    add_weighted_rows::<F, W, true>(y, weights, &ys_done[layer_rows..]);
-                    rb.add_weighted::<F, W>(y, &fac.a_weights[l]);
-                    for yv in y.iter_mut().flatten() {
-                        *yv = -*yv;
-                    }
+                    weighted_rows::<F, W, 3>(x_segments, &mut WeightedOut { g: Some(g1), scaled: None });
+                    let [bt, be] = rb.rows();
+                    let y_segments = segments(bt, be, &ys_done[layer_rows..]);
+                    weighted_rows::<F, W, 3>(y_segments, &mut WeightedOut { g: None, scaled: Some((y, -1.0)) });
                 }
-                (false, None) => *y = mat5_times::<F>(&fac.eas_mt[l], &ws.gbar, -1.0),
+                (false, None) => {
+                    weighted_rows::<F, W, 3>(x_segments, &mut WeightedOut { g: Some(g1), scaled: None });
+                    *y = mat5_times::<F>(&fac.eas_mt[l], &ws.gbar, -1.0);
+                }
             }
             row += 5;
         }
