@@ -10,6 +10,29 @@ fn scenes() -> PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu/scenes")
 }
 
+/// Argument `i` of a benchmark parsed as `T`, or `default` when it is not given; an argument
+/// that does not parse is refused with its name and value.
+fn arg<T: std::str::FromStr>(args: &[String], i: usize, default: T, what: &str) -> Result<T, String> {
+    match args.get(i) {
+        None => Ok(default),
+        Some(s) => s.parse().map_err(|_| format!("bench {}: {what} must be a number, not '{s}'", args[0])),
+    }
+}
+
+/// Argument `i` as a comma-separated list of sizes, or `default`; a list item that does not
+/// parse is refused with its value.
+fn sizes_arg(args: &[String], i: usize, default: &[usize]) -> Result<Vec<usize>, String> {
+    match args.get(i) {
+        None => Ok(default.to_vec()),
+        Some(s) => s
+            .split(',')
+            .map(|v| {
+                v.parse().map_err(|_| format!("bench {}: sizes must be whole numbers, not '{v}' in '{s}'", args[0]))
+            })
+            .collect(),
+    }
+}
+
 /// Runs benchmark `args[0]` (default `kernels`) with its arguments.
 pub fn cli(args: &[String]) -> Result<(), String> {
     let what = args.first().map(String::as_str).unwrap_or("kernels");
@@ -38,8 +61,8 @@ pub fn cli(args: &[String]) -> Result<(), String> {
 /// untimed warm-up repeat first (small counts for instruction counts under callgrind); `args[3]`:
 /// only the undamped element of that many layers (for profiles of one case).
 pub fn kernels(args: &[String]) -> Result<(), String> {
-    let calls = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(20000);
-    let repeats = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(7);
+    let calls: usize = arg(args, 1, 20000, "calls")?;
+    let repeats: usize = arg(args, 2, 7, "repeats")?;
     let only: Option<usize> = match args.get(3) {
         Some(s) => Some(
             s.parse()
@@ -80,9 +103,8 @@ pub fn strip() -> Result<(), String> {
 
 /// One Newton iteration of square plates split into parts, with fitted growth exponents.
 pub fn scaling(args: &[String]) -> Result<(), String> {
-    let sizes: Vec<usize> =
-        args.get(1).map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect()).unwrap_or(vec![8, 16, 32, 64, 128]);
-    let threads: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let sizes = sizes_arg(args, 1, &[8, 16, 32, 64, 128])?;
+    let threads: usize = arg(args, 2, 1, "threads")?;
     println!("threads for element evaluation: {threads}");
     println!("| mesh | unknowns | elements + assembly (s) | factorization (s) | solve (s) | iteration total (s) | set-up incl. symbolic (s) | peak memory (MiB) |");
     println!("|---|---|---|---|---|---|---|---|");
@@ -105,10 +127,7 @@ pub fn scaling(args: &[String]) -> Result<(), String> {
 
 /// Factorization + solve by each linear-solver method.
 pub fn linear(args: &[String]) -> Result<(), String> {
-    let sizes: Vec<usize> = args
-        .get(1)
-        .map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect())
-        .unwrap_or(vec![2, 4, 6, 8, 10, 12, 16, 24, 32]);
+    let sizes = sizes_arg(args, 1, &[2, 4, 6, 8, 10, 12, 16, 24, 32])?;
     println!("| plate | unknowns | dense (us) | sparse supernodal (us) | sparse simplicial (us) | auto picks |");
     println!("|---|---|---|---|---|---|");
     for &n in &sizes {
@@ -287,7 +306,7 @@ pub fn memory(args: &[String]) -> Result<(), String> {
 /// One row of `bench memory` (run by it in a child process).
 fn memory_one(args: &[String]) -> Result<(), String> {
     let n: usize = args.get(1).and_then(|v| v.parse().ok()).ok_or("usage: bench memory-one N [damping]")?;
-    let damping: f64 = args.get(2).and_then(|v| v.parse().ok()).unwrap_or(0.0);
+    let damping: f64 = arg(args, 2, 0.0, "damping")?;
     let (dofs, before, after, start, peak, ok) = memory_once(n, damping)?;
     let mib = |b: u64| b as f64 / 1048576.0;
     println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {peak:.1} | {:.1} | {ok} |", mib(before), mib(after), peak - start);
@@ -297,20 +316,18 @@ fn memory_one(args: &[String]) -> Result<(), String> {
 /// The element loop (internal forces + tangent assembly) on 1 and 2 threads by plate size, then
 /// one Newton iteration (assembly + factorization + solve) on 1 and 2 threads.
 pub fn threads(args: &[String]) -> Result<(), String> {
-    let sizes = |i: usize, default: &[usize]| -> Vec<usize> {
-        args.get(i).map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect()).unwrap_or(default.to_vec())
-    };
+    let sizes = |i: usize, default: &[usize]| sizes_arg(args, i, default);
     println!("element loop with tangent, wall time, median of 15 alternating samples");
     println!("| plate | elements | 1 thread (ms) | 2 threads (ms) | 1 thread / 2 threads |");
     println!("|---|---|---|---|---|");
-    for n in sizes(1, &[2, 4, 6, 8, 10, 12, 16, 24, 32, 64]) {
+    for n in sizes(1, &[2, 4, 6, 8, 10, 12, 16, 24, 32, 64])? {
         let (nel, t1, t2) = threads_timing(n, 15);
         println!("| {n}x{n} | {nel} | {:.4} | {:.4} | {:.2} |", t1 * 1e3, t2 * 1e3, t1 / t2);
     }
     println!("\none Newton iteration (assembly + factorization + solve), wall time, median of alternating runs");
     println!("| plate | unknowns | 1 thread (s) | 2 threads (s) | 1 thread / 2 threads |");
     println!("|---|---|---|---|---|");
-    for n in sizes(2, &[16, 32, 64, 128]) {
+    for n in sizes(2, &[16, 32, 64, 128])? {
         let repeats = if n >= 128 { 5 } else { 9 };
         let (dofs, t1, t2) = iteration_threads(n, repeats);
         println!("| {n}x{n} | {dofs} | {t1:.4} | {t2:.4} | {:.2} |", t1 / t2);
@@ -320,8 +337,7 @@ pub fn threads(args: &[String]) -> Result<(), String> {
 
 /// `bench ordering [sizes]`: fill and factorization time under AMD and nested dissection.
 pub fn ordering(args: &[String]) -> Result<(), String> {
-    let sizes: Vec<usize> =
-        args.get(1).map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect()).unwrap_or(vec![16, 32, 64, 128]);
+    let sizes = sizes_arg(args, 1, &[16, 32, 64, 128])?;
     println!("numeric Cholesky of the clamped plate, wall time, median of alternating runs");
     println!("| plate | unknowns | factor values AMD / ND (M) | AMD 1 thread (s) | AMD 2 threads (s) | ND 1 thread (s) | ND 2 threads (s) | AMD 1 / ND 2 |");
     println!("|---|---|---|---|---|---|---|---|");
