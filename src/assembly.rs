@@ -244,7 +244,9 @@ impl ElementJob<'_> {
         let (ck, cd, symmetric) = self.tangent.map_or((0.0, 0.0, false), |w| (w.ck, w.cd, w.symmetric));
         let want_h = self.tangent.is_some();
         let mut energy = 0.0;
-        for e in elements {
+        let mut elements = elements.into_iter().peekable();
+        while let Some(e) = elements.next() {
+            let next = elements.peek().map(|&n| &self.model.elements[n]);
             let g = &self.elem_dofs[e];
             let mut q = [[0.0; 3]; 8];
             let mut qd = [[0.0; 3]; 8];
@@ -255,7 +257,7 @@ impl ElementJob<'_> {
                 }
             }
             let slot = (e - start) * nl;
-            let req = EvalRequest { q: &q, qd: &qd, ck, cd, want_tangent: want_h, symmetric };
+            let req = EvalRequest { q: &q, qd: &qd, ck, cd, want_tangent: want_h, symmetric, next };
             evaluate(&self.model.elements[e], &req, ws, &mut eas[slot..slot + nl], out)
                 .map_err(|error| AssemblyError::Element { element: e, error })?;
             energy += out.energy;
@@ -625,7 +627,8 @@ impl Assembly {
                     q[j][d] = x[g[3 * j + d]];
                 }
             }
-            let req = EvalRequest { q: &q, qd: &zero, ck: 1.0, cd: 0.0, want_tangent: true, symmetric: false };
+            let req =
+                EvalRequest { q: &q, qd: &zero, ck: 1.0, cd: 0.0, want_tangent: true, symmetric: false, next: None };
             evaluate(&model.elements[e], &req, &mut self.ws, &mut eas[e * nl..(e + 1) * nl], &mut self.out)
                 .map_err(|error| AssemblyError::Element { element: e, error })?;
             for a in 0..24 {

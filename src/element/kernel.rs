@@ -302,6 +302,9 @@ pub struct EvalRequest<'a> {
     /// With damping: the symmetric tangent, without the term `ck alpha_d B^T C B(qd)` (the
     /// damping stress's dependence on q through the strain rate), so that `out.h` is symmetric.
     pub symmetric: bool,
+    /// The element evaluated after this one, whose data the kernel asks the CPU to fetch while
+    /// it works (element loops over meshes larger than the caches); None: no hint.
+    pub next: Option<&'a ElementRef>,
 }
 
 /// Evaluates the element as `req` asks (forces always, the weighted tangent on request).
@@ -773,7 +776,7 @@ impl ElementData {
     /// Also sets the ANS rows of B(q) and B(qbar) in `rows` where they are used.
     #[inline(always)]
     fn new(er: &ElementRef, req: &EvalRequest, rows: (&mut AnsRows, &mut AnsRows)) -> ElementData {
-        let EvalRequest { q, qd, ck, cd, want_tangent: want_h, symmetric } = *req;
+        let EvalRequest { q, qd, ck, cd, want_tangent: want_h, symmetric, .. } = *req;
         let ad = er.damping;
         let damped = ad != 0.0;
         let ans = er.remedies.ans;
@@ -855,7 +858,10 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    let EvalRequest { qd, ck, symmetric, .. } = *req;
+    let EvalRequest { qd, ck, symmetric, next, .. } = *req;
+    if let Some(n) = next {
+        n.prefetch_shared();
+    }
     let want_h = H;
     let ad = er.damping;
     let damped = ad != 0.0;
@@ -914,6 +920,9 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool>(
         let layer_rows = row;
         for (ip, pt) in pts.iter().enumerate() {
             let gi = l * npl + ip;
+            if let Some(n) = next {
+                n.prefetch_point(gi);
+            }
             let du = point_derivatives(&ws.parts_u[ip % nip], pt.zeta);
             let (r, eps) = strain_of(&du, pt, samples.as_ref());
             ws.r[gi] = r;

@@ -183,7 +183,8 @@ mod tests {
         let mut ws = Workspace::new(er.points.len());
         let mut alpha = vec![[0.0; 5]; er.layers];
         let mut out = ElementOutput::default();
-        let req = EvalRequest { q, qd: &[[0.0; 3]; 8], ck: 1.0, cd: 0.0, want_tangent: false, symmetric: false };
+        let req =
+            EvalRequest { q, qd: &[[0.0; 3]; 8], ck: 1.0, cd: 0.0, want_tangent: false, symmetric: false, next: None };
         evaluate(er, &req, &mut ws, &mut alpha, &mut out).unwrap();
         (out.energy, alpha)
     }

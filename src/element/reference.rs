@@ -608,3 +608,30 @@ impl ElementRef {
         })
     }
 }
+
+impl ElementRef {
+    /// Asks the CPU to bring into its caches the element's data that every point reads: the
+    /// element itself, its in-plane positions, EAS blocks and EAS weights of the tangent's rows.
+    /// With [`ElementRef::prefetch_point`], so that an element loop over a mesh whose data
+    /// exceeds the caches (about 13 KB per layer and element) has the next element's data
+    /// arriving while it evaluates the current one, instead of waiting for each array in turn.
+    /// A hint: it changes no value.
+    #[inline(always)]
+    pub(crate) fn prefetch_shared(&self) {
+        crate::memory::prefetch(std::slice::from_ref(self));
+        crate::memory::prefetch(&self.plane);
+        crate::memory::prefetch(&self.eas_inv);
+        crate::memory::prefetch(&self.factors.row_weights);
+        crate::memory::prefetch(&self.factors.a_weights);
+        crate::memory::prefetch(&self.factors.eas_mt);
+    }
+
+    /// The same for the data of quadrature point `i` (nothing when there is no such point).
+    #[inline(always)]
+    pub(crate) fn prefetch_point(&self, i: usize) {
+        if let (Some(p), Some(f)) = (self.points.get(i), self.factors.points.get(i)) {
+            crate::memory::prefetch(std::slice::from_ref(p));
+            crate::memory::prefetch(std::slice::from_ref(f));
+        }
+    }
+}

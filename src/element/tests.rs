@@ -53,7 +53,7 @@ fn velocity() -> [V3; 8] {
 }
 
 fn eval(er: &ElementRef, q: &[V3; 8], qd: &[V3; 8], ck: f64, cd: f64) -> ElementOutput {
-    eval_request(er, &EvalRequest { q, qd, ck, cd, want_tangent: true, symmetric: false })
+    eval_request(er, &EvalRequest { q, qd, ck, cd, want_tangent: true, symmetric: false, next: None })
 }
 
 fn eval_request(er: &ElementRef, req: &EvalRequest) -> ElementOutput {
@@ -82,7 +82,7 @@ fn symmetric_damped_tangent_check(remedies: Remedies) {
     // the difference from the exact tangent's symmetric part, and the tangent's size
     let difference = |scale: f64| {
         let qd: [V3; 8] = std::array::from_fn(|j| std::array::from_fn(|d| scale * velocity()[j][d]));
-        let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric: false };
+        let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric: false, next: None };
         let exact = eval_request(&er, &req);
         let sym = eval_request(&er, &EvalRequest { symmetric: true, ..req });
         assert_eq!(exact.f, sym.f, "the force does not depend on the tangent asked for");
@@ -282,7 +282,7 @@ fn kernel_copies_agree() {
         ] {
             let er = ElementRef::new(&q0, &section, Quadrature::default(), Remedies { ans, eas: true }).unwrap();
             for symmetric in [false, true] {
-                let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric };
+                let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric, next: None };
                 let run = |f: KernelCopy| {
                     let (mut ws, mut alpha, mut out) =
                         (Workspace::new(er.points.len()), vec![[0.0; 5]; er.layers], ElementOutput::default());
@@ -324,7 +324,7 @@ fn tangent_does_not_depend_on_what_the_output_held() {
         let remedies = Remedies { ans, eas: true };
         let er = ElementRef::new(&q0, &two_layer_section(damping), Quadrature::default(), remedies).unwrap();
         for symmetric in [false, true] {
-            let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric };
+            let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric, next: None };
             for copy in [evaluate_impl::<false, 4> as KernelCopy, evaluate_impl::<true, 4>, evaluate_impl::<true, 8>] {
                 let run = |fill: f64| {
                     let (mut ws, mut alpha) = (Workspace::new(er.points.len()), vec![[0.0; 5]; er.layers]);
@@ -473,5 +473,33 @@ fn plane_positions_reproduce_the_points_derivatives() {
         let parts = plane.parts(&x);
         let rhs: f64 = (0..5).map(|m| dot(&t[m], &parts[m])).sum();
         assert!((lhs - rhs).abs() <= 1e-13 * rhs.abs().max(1.0), "{lhs} against {rhs}");
+    }
+}
+
+/// The hint of the element evaluated next changes nothing, bit for bit, in the forces, the
+/// energy, the tangent and the EAS parameters, with or without the tangent, also when the next
+/// element has fewer points than this one (the points it lacks are not fetched).
+#[test]
+fn the_next_elements_prefetch_changes_no_value() {
+    let q0 = curved_element();
+    let two = ElementRef::new(&q0, &two_layer_section(0.05), Quadrature::default(), Remedies::default()).unwrap();
+    let mut one_layer = two_layer_section(0.05);
+    one_layer.layers.truncate(1);
+    let one = ElementRef::new(&q0, &one_layer, Quadrature::default(), Remedies::default()).unwrap();
+    assert!(one.points.len() < two.points.len());
+    let (q, qd) = (deformed(&q0), velocity());
+    for want_tangent in [true, false] {
+        let run = |next| {
+            let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent, symmetric: false, next };
+            let mut ws = Workspace::new(two.points.len());
+            ws.want_energy = true;
+            let mut alpha = vec![[0.0; 5]; two.layers];
+            let mut out = ElementOutput::default();
+            evaluate(&two, &req, &mut ws, &mut alpha, &mut out).unwrap();
+            (out.f, out.energy.to_bits(), out.h, alpha)
+        };
+        let plain = run(None);
+        assert_eq!(plain, run(Some(&two)));
+        assert_eq!(plain, run(Some(&one)));
     }
 }

@@ -7,9 +7,11 @@
 
 mod estimate;
 mod limit;
+mod prefetch;
 
 pub use estimate::{Counts, Estimate, FactorSizes, Sizes, LU_PART, LU_PER_CHOLESKY};
 pub use limit::{Limit, LimitSource};
+pub(crate) use prefetch::prefetch;
 
 /// Bytes per MiB.
 pub const MIB: f64 = 1_048_576.0;

@@ -79,7 +79,7 @@ pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) 
             for _ in 0..calls {
                 evaluate(
                     &er,
-                    &EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.01, want_tangent: want_h, symmetric },
+                    &EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.01, want_tangent: want_h, symmetric, next: None },
                     &mut ws,
                     &mut alpha,
                     &mut out,
