@@ -2,7 +2,7 @@
 //! element scatter map are built once; each evaluation adds element forces into global vectors
 //! and element matrices straight into the matrix values through the map (no allocation).
 
-use crate::element::{evaluate, ElementOutput, EvalRequest, KernelError, Workspace};
+use crate::element::{evaluate, ElementOutput, ElementRef, EvalRequest, KernelError, Workspace};
 use crate::math::*;
 use crate::memory::{try_vec, try_with_capacity, AllocError};
 use crate::model::{Dof, Load, Model, Quantity};
@@ -16,6 +16,13 @@ const SKIP: u32 = u32::MAX;
 /// (1.29x at 8x8, 1.57x at 10x10); below that, starting a thread, and the chunk borders'
 /// elements that run on one thread, cost more than its share of the elements saves.
 pub const MIN_ELEMENTS_PER_THREAD: usize = 64;
+
+/// Bytes of element data (all elements, [`ElementRef::data_bytes`]) above which each element's
+/// evaluation prefetches the next element's data: about half the last-level cache of the
+/// 2 vCPU AMD EPYC VM (16 MB). Measured (BENCHMARKS.md, "Element loop: the next element
+/// prefetched", 2026-12-25): the two-ply 16x16 plate (7 MB) ran the same with and without,
+/// the 32x32 (27 MB) and larger ones in 0.76-0.78x the time; below, the prefetches only cost.
+pub const PREFETCH_ABOVE: usize = 8 << 20;
 
 /// Most threads of the element loop (the scene's `threads` range).
 pub const MAX_THREADS: usize = 64;
@@ -228,6 +235,8 @@ struct ElementJob<'a> {
     x: &'a [f64],
     v: &'a [f64],
     tangent: Option<TangentWeights>,
+    /// Whether each element's evaluation prefetches the next one's data ([`PREFETCH_ABOVE`]).
+    prefetch: bool,
 }
 
 impl ElementJob<'_> {
@@ -246,7 +255,7 @@ impl ElementJob<'_> {
         let mut energy = 0.0;
         let mut elements = elements.into_iter().peekable();
         while let Some(e) = elements.next() {
-            let next = elements.peek().map(|&n| &self.model.elements[n]);
+            let next = elements.peek().filter(|_| self.prefetch).map(|&n| &self.model.elements[n]);
             let g = &self.elem_dofs[e];
             let mut q = [[0.0; 3]; 8];
             let mut qd = [[0.0; 3]; 8];
@@ -355,6 +364,8 @@ pub struct Assembly {
     pub threads: usize,
     /// Fewest elements per thread ([`MIN_ELEMENTS_PER_THREAD`]; lowered by benchmarks only).
     pub min_per_thread: usize,
+    /// The elements' data exceeds [`PREFETCH_ABOVE`]: the element loop prefetches.
+    prefetch: bool,
     ws_points: usize,
     pool: Vec<ThreadBuffers>,
     /// The parallel element loop's partition, for the last thread count.
@@ -537,6 +548,7 @@ impl Assembly {
             symmetric: true,
             threads: model.threads,
             min_per_thread: MIN_ELEMENTS_PER_THREAD,
+            prefetch: model.elements.iter().map(ElementRef::data_bytes).sum::<usize>() > PREFETCH_ABOVE,
             ws_points: max_pts,
             pool: Vec::new(),
             partition: None,
@@ -578,6 +590,7 @@ impl Assembly {
             x,
             v,
             tangent,
+            prefetch: self.prefetch,
         };
         let mut energy = if threads <= 1 {
             job.run((0..nel, 0), eas, (&mut self.ws, &mut self.out), &mut *f, &mut self.vals[..])?

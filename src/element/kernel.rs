@@ -841,24 +841,27 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    if req.want_tangent {
-        evaluate_with::<F, W, true>(er, req, ws, alpha, out)
-    } else {
-        evaluate_with::<F, W, false>(er, req, ws, alpha, out)
+    match (req.want_tangent, req.next.is_some()) {
+        (true, false) => evaluate_with::<F, W, true, false>(er, req, ws, alpha, out),
+        (true, true) => evaluate_with::<F, W, true, true>(er, req, ws, alpha, out),
+        (false, false) => evaluate_with::<F, W, false, false>(er, req, ws, alpha, out),
+        (false, true) => evaluate_with::<F, W, false, true>(er, req, ws, alpha, out),
     }
 }
 
-/// [`evaluate_impl`] with or without the tangent (`H`), compiled apart so that the force-only
-/// path carries none of the tangent's code.
+/// [`evaluate_impl`] with or without the tangent (`H`) and the next element's prefetch (`P`),
+/// compiled apart so that the force-only path carries none of the tangent's code, and the
+/// calls without a next element (small meshes, single elements) none of the prefetches.
 #[inline(always)]
-fn evaluate_with<const F: bool, const W: usize, const H: bool>(
+fn evaluate_with<const F: bool, const W: usize, const H: bool, const P: bool>(
     er: &ElementRef,
     req: &EvalRequest,
     ws: &mut Workspace,
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    let EvalRequest { qd, ck, symmetric, next, .. } = *req;
+    let EvalRequest { qd, ck, symmetric, .. } = *req;
+    let next = if P { req.next } else { None };
     if let Some(n) = next {
         n.prefetch_shared();
     }

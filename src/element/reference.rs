@@ -610,10 +610,24 @@ impl ElementRef {
 }
 
 impl ElementRef {
+    /// Bytes of the element's data: the element itself and the arrays it holds (what an
+    /// element loop reads of it).
+    pub fn data_bytes(&self) -> usize {
+        let f = &self.factors;
+        std::mem::size_of_val(self)
+            + std::mem::size_of_val(&self.points[..])
+            + std::mem::size_of_val(&self.plane[..])
+            + std::mem::size_of_val(&self.eas_inv[..])
+            + std::mem::size_of_val(&f.points[..])
+            + std::mem::size_of_val(&f.row_weights[..])
+            + std::mem::size_of_val(&f.a_weights[..])
+            + std::mem::size_of_val(&f.eas_mt[..])
+    }
+
     /// Asks the CPU to bring into its caches the element's data that every point reads: the
     /// element itself, its in-plane positions, EAS blocks and EAS weights of the tangent's rows.
     /// With [`ElementRef::prefetch_point`], so that an element loop over a mesh whose data
-    /// exceeds the caches (about 13 KB per layer and element) has the next element's data
+    /// exceeds the caches (about 12 KB per layer and 3 KB per element) has the next element's data
     /// arriving while it evaluates the current one, instead of waiting for each array in turn.
     /// A hint: it changes no value.
     #[inline(always)]
