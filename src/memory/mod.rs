@@ -4,6 +4,7 @@
 //! factorization), and fallible allocation of the large buffers, so that an estimate that was
 //! too low still ends in an error and not in an abort. The limits are read from the operating
 //! system (files under `/proc` and `/sys`, `getrlimit`), never from environment variables.
+//! Also the cache hint of loops over data larger than the caches ([`prefetch`]).
 
 mod estimate;
 mod limit;
