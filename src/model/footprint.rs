@@ -88,4 +88,30 @@ mod tests {
         // two quads side by side: 6 nodes; the middle two see all 6, the outer four see 4
         assert_eq!(grid_counts(2, 1), (6, 2, 2 * 6 + 4 * 4));
     }
+
+    /// The estimate's bytes per element are what the built elements hold (the data an element
+    /// loop reads, `ElementRef::data_bytes`) and the allocator's bookkeeping and the element's
+    /// node indices beside it: for two plies with ANS, for one without, and for a 3x3 in-plane
+    /// rule with three points per ply.
+    #[test]
+    fn element_bytes_cover_the_built_elements() {
+        let text = include_str!("../../fmu/scenes/ort_cylinder.json");
+        for (ans, layers, in_plane, thickness) in [(true, 2, 2, 2), (false, 1, 2, 2), (true, 2, 3, 3)] {
+            let mut scene = Scene::from_json(text).expect("bundled scene");
+            scene.element.ans = ans;
+            scene.layers.truncate(layers);
+            scene.element.in_plane_points = in_plane;
+            scene.element.thickness_points = thickness;
+            let estimate = counts(&scene).element_bytes as usize;
+            let model = crate::model::Model::new(&scene).expect("model");
+            // the bookkeeping of the element's heap blocks and its four node indices; without
+            // ANS also the weights of the eight ANS rows, counted but not built
+            let beside = BLOCK_OVERHEAD + size_of::<[usize; 4]>();
+            let unbuilt = if ans { 0 } else { layers * size_of::<[[f64; 5]; 8]>() };
+            for e in &model.elements {
+                let held = e.data_bytes();
+                assert_eq!(estimate, held + beside + unbuilt, "bytes estimated against held");
+            }
+        }
+    }
 }
