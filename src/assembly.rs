@@ -21,7 +21,7 @@ pub const MIN_ELEMENTS_PER_THREAD: usize = 64;
 /// evaluation prefetches the next element's data: about half the last-level cache of the
 /// 2 vCPU AMD EPYC VM (16 MB). Measured (BENCHMARKS.md, "Element loop: the next element
 /// prefetched", 2026-12-25): the two-ply 16x16 plate (7 MB) ran the same with and without,
-/// the 32x32 (27 MB) and larger ones in 0.76-0.78x the time; below, the prefetches only cost.
+/// the 32x32 (28 MB) and larger ones in 0.73-0.79x the time; below, the prefetches only cost.
 pub const PREFETCH_ABOVE: usize = 8 << 20;
 
 /// Most threads of the element loop (the scene's `threads` range).
