@@ -121,11 +121,10 @@ pub enum KernelError {
 /// workspace and overwritten per element (not moved about by value: 1.6 KB per field).
 #[derive(Clone, Debug, Default)]
 struct AnsRows {
-    /// `c^2/4 x_{2k+1}`: d(corner thickness strain)/dx at block 2k+1.
-    t: [V3; 4],
-    /// The same as full rows of 24 columns (`t[k]` at the columns of block 2k+1, zero
-    /// elsewhere), for the products that take whole rows in vectors. Only the nonzero entries
-    /// are written per element: the zeros stay from the workspace's construction.
+    /// d(corner thickness strain)/dx as full rows of 24 columns: row k holds `t_k = c^2/4
+    /// x_{2k+1}` at the columns of block 2k+1 and zeros elsewhere, so that the products take
+    /// whole rows in vectors. Only the nonzero entries are written per element: the zeros stay
+    /// from the workspace's construction.
     td: [[f64; 24]; 4],
     /// d(r_m . r_zeta)/dx at sampling point p (m = xi for p = 0, 1, eta for p = 2, 3), all
     /// 24 columns.
@@ -138,8 +137,7 @@ impl AnsRows {
     fn set(&mut self, x: &[V3; 8], fx: &Frames, er: &ElementRef) {
         let c2 = 0.25 * er.thickness * er.thickness;
         for k in 0..4 {
-            self.t[k] = scale(&x[2 * k + 1], c2);
-            self.td[k][6 * k + 3..6 * k + 6].copy_from_slice(&self.t[k]);
+            self.td[k][6 * k + 3..6 * k + 6].copy_from_slice(&scale(&x[2 * k + 1], c2));
         }
         // (on the mid-surface r_xi, r_eta take only the positions, r_zeta only the gradients)
         for (p, ep) in self.e.iter_mut().enumerate() {
@@ -161,14 +159,14 @@ impl AnsRows {
     }
 
     /// The corner thickness rows' part of the tangent's product `X^T Y`: row `k` of `A` holds
-    /// `t[k]` at the columns of nodal vector `2k + 1`, so it adds `t[k][d] y[k]` to three rows
+    /// `t_k` at the columns of nodal vector `2k + 1`, so it adds `t_k[d] y[k]` to three rows
     /// of `h` (from the diagonal on when only the upper triangle is kept).
     #[inline(always)]
     fn add_thickness_rows<const F: bool>(&self, h: &mut [[f64; 24]; 24], y: &[[f64; 24]], upper: bool) {
         for k in 0..4 {
             for d in 0..3 {
                 let i = 6 * k + 3 + d;
-                let c = self.t[k][d];
+                let c = self.td[k][i];
                 for j in if upper { i } else { 0 }..24 {
                     h[i][j] = madd::<F>(c, y[k][j], h[i][j]);
                 }
@@ -666,7 +664,7 @@ impl AnsResultants {
         let (fz, fans) = (&self.fz, &self.fans);
         for k in 0..4 {
             for d in 0..3 {
-                f[3 * (2 * k + 1) + d] += fz[k] * rq.t[k][d];
+                f[6 * k + 3 + d] += fz[k] * rq.td[k][6 * k + 3 + d];
             }
         }
         for col in 0..24 {
