@@ -118,7 +118,7 @@ pub enum KernelError {
 /// The ANS rows of the B-matrix of a nodal field `x`, as the per-element vectors every point
 /// combines: row 3 (thickness) is `sum_k S_k t_k` placed at the gradient block `2k+1`, row 4
 /// (`gamma_xz`) is `aw0 e_0 + aw1 e_1`, row 5 (`gamma_yz`) `aw2 e_2 + aw3 e_3`. Kept in the
-/// workspace and overwritten per element (not moved about by value: 1.6 KB per field).
+/// workspace and overwritten per element (not moved about by value: 1.5 KB per field).
 #[derive(Clone, Debug, Default)]
 struct AnsRows {
     /// d(corner thickness strain)/dx as full rows of 24 columns: row k holds `t_k = c^2/4
