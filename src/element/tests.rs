@@ -112,7 +112,17 @@ fn perturb(q: &[V3; 8], col: usize, h: f64) -> [V3; 8] {
     p
 }
 
+/// The tangents' largest differences from central differences of the force, relative to the
+/// largest tangent entry (stiffness, damping), and the stiffness tangent's largest difference
+/// entry by entry relative to `sqrt(|K|_i |K|_j)` with the rows' largest entries `|K|_i`, so that
+/// the small blocks of the gradient coordinates (of order thickness^2 against the positions')
+/// are checked as closely as the large ones.
 fn fd_check(remedies: Remedies, damping: f64) -> (f64, f64) {
+    let (ek, ed, _) = fd_errors(remedies, damping);
+    (ek, ed)
+}
+
+fn fd_errors(remedies: Remedies, damping: f64) -> (f64, f64, [f64; 2]) {
     let q0 = curved_element();
     let er = ElementRef::new(&q0, &two_layer_section(damping), Quadrature::default(), remedies).unwrap();
     let q = deformed(&q0);
@@ -121,6 +131,7 @@ fn fd_check(remedies: Remedies, damping: f64) -> (f64, f64) {
     let based = eval(&er, &q, &qd, 0.0, 1.0);
     let h = 1e-6;
     let (mut num, mut den, mut numd, mut dend) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut fdk, mut fdd_all) = ([[0.0; 24]; 24], [[0.0; 24]; 24]);
     for col in 0..24 {
         let fp = eval(&er, &perturb(&q, col, h), &qd, 1.0, 0.0).f;
         let fm = eval(&er, &perturb(&q, col, -h), &qd, 1.0, 0.0).f;
@@ -128,14 +139,48 @@ fn fd_check(remedies: Remedies, damping: f64) -> (f64, f64) {
         let fmd = eval(&er, &q, &perturb(&qd, col, -h), 1.0, 0.0).f;
         for row in 0..24 {
             let fd = (fp[row] - fm[row]) / (2.0 * h);
+            fdk[row][col] = fd;
             num = num.max((fd - base.h[row][col]).abs());
             den = den.max(base.h[row][col].abs());
             let fdd = (fpd[row] - fmd[row]) / (2.0 * h);
+            fdd_all[row][col] = fdd;
             numd = numd.max((fdd - based.h[row][col]).abs());
             dend = dend.max(based.h[row][col].abs());
         }
     }
-    (num / den, if dend > 0.0 { numd / dend } else { 0.0 })
+    let scaled = |fd: &[[f64; 24]; 24], h: &[[f64; 24]; 24]| {
+        let row_max: [f64; 24] = std::array::from_fn(|i| h[i].iter().fold(0.0f64, |m, v| m.max(v.abs())));
+        let mut e = 0.0f64;
+        for i in 0..24 {
+            for j in 0..24 {
+                e = e.max((fd[i][j] - h[i][j]).abs() / (row_max[i] * row_max[j]).sqrt());
+            }
+        }
+        e
+    };
+    let scaled_d = if dend > 0.0 { scaled(&fdd_all, &based.h) } else { 0.0 };
+    (num / den, if dend > 0.0 { numd / dend } else { 0.0 }, [scaled(&fdk, &base.h), scaled_d])
+}
+
+/// The tangents entry by entry on the scale of their rows (see [`fd_errors`]): the gradient
+/// blocks, where the geometric stiffness of the bending stresses lies, as closely as the membrane
+/// ones (a 1 % error in the gradient-gradient block of the geometric stiffness is 2e-7 here, and
+/// invisible at 1e-6 of the largest entry).
+#[test]
+fn tangent_matches_finite_differences_in_every_block() {
+    for ans in [true, false] {
+        for eas in [true, false] {
+            for damping in [0.0, 0.05] {
+                let remedies = Remedies { ans, eas };
+                let (_, _, [sk, sd]) = fd_errors(remedies, damping);
+                eprintln!("{remedies:?}, damping {damping}: entry-scaled errors {sk:.3e} {sd:.3e}");
+                assert!(sk < 1e-9, "{remedies:?}, damping {damping}: stiffness tangent {sk:e}");
+                // (the damping tangent's central differences carry the roundoff of the much larger
+                // elastic force: about 1e-9 of its entries)
+                assert!(sd < 1e-8, "{remedies:?}, damping {damping}: damping tangent {sd:e}");
+            }
+        }
+    }
 }
 
 #[test]
