@@ -43,29 +43,47 @@ use crate::math::*;
 /// Per-element scratch owned by the model, reused across calls (no allocation in the hot loop).
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
+    points: PointStates,
+    parts: PositionParts,
+    rows: TangentRows,
+    /// With ANS: the ANS rows of B(q), and of B(qbar) for the damped exact tangent.
+    rows_q: AnsRows,
+    rows_bar: AnsRows,
+    /// Compute the strain energy (only when an output needs it).
+    pub want_energy: bool,
+}
+
+/// What the first pass over a layer's points leaves for the second, per point.
+#[derive(Clone, Debug, Default)]
+struct PointStates {
+    /// Parametric strains, and the stresses `C (eps + alpha_d eps_dot)` without EAS (Pa).
     eps: Vec<[f64; 6]>,
     stress0: Vec<[f64; 6]>,
-    /// Current derivatives r_xi, r_eta, r_zeta of each point (matrix-free force path).
+    /// Current derivatives r_xi, r_eta, r_zeta.
     r: Vec<[V3; 3]>,
-    /// The tangent as `X^T Y`: the factored rows of the points, the ANS rows and the layers'
-    /// EAS coupling rows (`xs`), and their material products (`ys`).
+}
+
+/// Per in-plane position: the derivative parts of u and of the rates (`PlanePosition::parts`)
+/// and the force's parts (`add_force_parts`).
+#[derive(Clone, Debug, Default)]
+struct PositionParts {
+    u: Vec<[V3; 5]>,
+    qd: Vec<[V3; 5]>,
+    f: Vec<[V3; 5]>,
+}
+
+/// The tangent as `X^T Y`, built per element.
+#[derive(Clone, Debug, Default)]
+struct TangentRows {
+    /// The factored rows of the points, the ANS rows and the layers' EAS coupling rows (`xs`),
+    /// and their material products (`ys`).
     xs: Vec<[f64; 24]>,
     ys: Vec<[f64; 24]>,
     /// With ANS: the transverse B rows of each in-plane position, of q and of qbar.
     bt: Vec<[f64; 24]>,
-    /// With ANS: the ANS rows of B(q), and of B(qbar) for the damped exact tangent.
-    rows_q: AnsRows,
-    rows_bar: AnsRows,
     /// Without ANS, for the damped exact tangent: a layer's EAS coupling of B(qbar), summed
     /// over its points.
     gbar: [[f64; 24]; 5],
-    /// Per in-plane position: the derivative parts of u and of the rates (`PlanePosition::parts`)
-    /// and the force's parts (`add_force_parts`).
-    parts_u: Vec<[V3; 5]>,
-    parts_qd: Vec<[V3; 5]>,
-    parts_f: Vec<[V3; 5]>,
-    /// Compute the strain energy (only when an output needs it).
-    pub want_energy: bool,
 }
 
 impl Workspace {
@@ -73,20 +91,32 @@ impl Workspace {
     /// layers: 6 rows per point, 5 per layer and 8 per element at most).
     pub fn new(max_points: usize) -> Self {
         let rows = 11 * max_points + 8;
+        let parts = || vec![[[0.0; 3]; 5]; max_points];
         Workspace {
-            eps: vec![[0.0; 6]; max_points],
-            stress0: vec![[0.0; 6]; max_points],
-            r: vec![[[0.0; 3]; 3]; max_points],
-            xs: vec![[0.0; 24]; rows],
-            ys: vec![[0.0; 24]; rows],
-            bt: vec![[0.0; 24]; 6 * max_points],
-            parts_u: vec![[[0.0; 3]; 5]; max_points],
-            parts_qd: vec![[[0.0; 3]; 5]; max_points],
-            parts_f: vec![[[0.0; 3]; 5]; max_points],
+            points: PointStates {
+                eps: vec![[0.0; 6]; max_points],
+                stress0: vec![[0.0; 6]; max_points],
+                r: vec![[[0.0; 3]; 3]; max_points],
+            },
+            parts: PositionParts { u: parts(), qd: parts(), f: parts() },
+            rows: TangentRows {
+                xs: vec![[0.0; 24]; rows],
+                ys: vec![[0.0; 24]; rows],
+                bt: vec![[0.0; 24]; 6 * max_points],
+                gbar: [[0.0; 24]; 5],
+            },
             rows_q: AnsRows::default(),
             rows_bar: AnsRows::default(),
-            gbar: [[0.0; 24]; 5],
             want_energy: true,
+        }
+    }
+
+    /// Grows the scratch for an element of `points` points and `rows` rows of X and Y.
+    fn fit(&mut self, points: usize, rows: usize) {
+        if self.points.eps.len() < points || self.rows.xs.len() < rows {
+            let want_energy = self.want_energy;
+            *self = Workspace::new(points);
+            self.want_energy = want_energy;
         }
     }
 }
@@ -519,6 +549,10 @@ fn mat3_rows<const F: bool>(m: &[[f64; 3]; 3], f: f64, b: &[[f64; 24]; 3], y: &m
     }
 }
 
+/// Three rows of B or of X, and a layer's five EAS rows.
+type Rows3 = [[f64; 24]; 3];
+type G5 = [[f64; 24]; 5];
+
 /// Rows of X or Y, and rows with their EAS weights (one segment of [`weighted_rows`]).
 type Rows<'a> = &'a [[f64; 24]];
 type WeightedSegment<'a> = (&'a [[f64; 5]], Rows<'a>);
@@ -850,6 +884,11 @@ pub(super) fn evaluate_impl<const F: bool, const W: usize>(
 /// [`evaluate_impl`] with or without the tangent (`H`) and the next element's prefetch (`P`),
 /// compiled apart so that the force-only path carries none of the tangent's code, and the
 /// calls without a next element (small meshes, single elements) none of the prefetches.
+///
+/// Per layer, a first pass over its points computes their strains and the stresses without
+/// EAS (and the tangent's rows of each point), the layer's EAS parameters follow from the sums
+/// exactly, and a second pass adds the EAS stresses and forms force, energy and geometric
+/// stiffness.
 #[inline(always)]
 fn evaluate_with<const F: bool, const W: usize, const H: bool, const P: bool>(
     er: &ElementRef,
@@ -858,211 +897,381 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool, const P: bool>(
     alpha: &mut [[f64; 5]],
     out: &mut ElementOutput,
 ) -> Result<(), KernelError> {
-    let EvalRequest { qd, ck, symmetric, .. } = *req;
     let next = if P { req.next } else { None };
     if let Some(n) = next {
         n.prefetch_shared();
     }
-    let want_h = H;
-    let ad = er.damping;
-    let damped = ad != 0.0;
     let ans = er.remedies.ans;
-    let eas = er.remedies.eas;
-    // symmetric (upper chunks + mirror) unless the velocity term makes it non-symmetric
-    let sym = !damped || symmetric;
-
-    out.f = [0.0; 24];
-    out.energy = 0.0;
-    let (npl, nip) = (er.points_per_layer, er.points_in_plane.max(1));
     // Rows of X and Y (see `super::factors`): with ANS the eight per-element rows A (Y = D A;
     // X stored only for the four dense rows, 4..8); then each point's three factored rows Z
     // (Y = fsym Z, or the rows Z of qbar for the damped exact tangent) and, without ANS, its
     // three transverse rows (Y = w S B_t likewise); and 5 EAS rows per layer.
     let (nt, per_point) = if ans { (8, 3) } else { (0, 6) };
-    let rows_needed = nt + er.layers * (per_point * npl + 5);
-    if ws.eps.len() < er.points.len() || ws.xs.len() < rows_needed {
-        let we = ws.want_energy;
-        *ws = Workspace::new(er.points.len());
-        ws.want_energy = we;
-    }
-    let want_energy = ws.want_energy;
+    ws.fit(er.points.len(), nt + er.layers * (per_point * er.points_per_layer + 5));
     let data = ElementData::new(er, req, (&mut ws.rows_q, &mut ws.rows_bar));
-    let ElementData { u, samples, rate_z, rate_s, fsym, kd, .. } = data;
-    let rows_q = data.rows_q.then_some(&ws.rows_q);
-    let rows_bar = data.rows_bar.then_some(&ws.rows_bar);
-    for (p, plane) in er.plane.iter().enumerate() {
-        ws.parts_u[p] = plane.parts(&u);
-        if damped {
-            ws.parts_qd[p] = plane.parts(qd);
-        }
-        ws.parts_f[p] = [[0.0; 3]; 5];
-    }
+    let ans_rows = (data.rows_q.then_some(&ws.rows_q), data.rows_bar.then_some(&ws.rows_bar));
+    let pass = Pass::new(er, req, data, per_point, ans_rows);
+    ws.parts.start(er, &pass.data.u, req.qd, pass.damped);
+    out.f = [0.0; 24];
+    out.energy = 0.0;
     let mut geo = Geometric::default();
     let mut ansf = AnsResultants::default();
-    let fac = &er.factors;
-    if let (true, Some(rq)) = (want_h, rows_q) {
-        rq.store(&mut ws.xs);
-        match (sym, rows_bar) {
-            (true, _) => rq.d_times::<F>(&fac.d, fsym, &mut ws.ys[..8]),
-            (false, Some(rb)) => rb.d_times::<F>(&fac.d, 1.0, &mut ws.ys[..8]),
-            (false, None) => unreachable!("the damped exact tangent builds the ANS rows of qbar"),
-        }
+    if H {
+        pass.start_rows::<F>(&mut ws.rows);
     }
     let mut row = nt;
-    // the rows of B(qbar) at one point (damped tangent), overwritten at every point
-    let mut bbar = ([[0.0; 24]; 3], [[0.0; 24]; 3]);
     for l in 0..er.layers {
-        let pts = &er.points[l * npl..(l + 1) * npl];
-        let kinv = &er.eas_inv[l];
-        let mut h0 = [0.0; 5];
-        if want_h && eas && !sym && !ans {
-            ws.gbar = [[0.0; 24]; 5];
-        }
         let layer_rows = row;
-        for (ip, pt) in pts.iter().enumerate() {
+        let h0 = pass.first_pass::<F, W, H>(l, next, (&mut ws.points, &ws.parts), &mut ws.rows, &mut row);
+        if H && pass.eas {
+            pass.eas_rows::<F, W>(l, &mut ws.rows, layer_rows..row);
+            row += 5;
+        }
+        let al = pass.eas_parameters(l, &h0);
+        if l < alpha.len() {
+            alpha[l] = al;
+        }
+        let sums = Sums { parts_f: &mut ws.parts.f, ans: &mut ansf, geo: &mut geo };
+        out.energy += pass.second_pass::<F, H>(l, &al, &ws.points, sums, ws.want_energy);
+    }
+    for (plane, t) in er.plane.iter().zip(&ws.parts.f) {
+        plane.add_transposed(t, &mut out.f);
+    }
+    if let Some(rq) = pass.rows_q {
+        ansf.add_force(&mut out.f, rq);
+    }
+    if H {
+        pass.finish_tangent::<F, W>(&ws.rows, row, &mut geo, &mut out.h);
+    }
+    if !out.f.iter().all(|v| v.is_finite()) || !out.energy.is_finite() {
+        return Err(KernelError::NonFinite);
+    }
+    Ok(())
+}
+
+impl PositionParts {
+    /// The derivative parts of u and (damped) of the rates at every in-plane position, and the
+    /// force's parts cleared.
+    #[inline(always)]
+    fn start(&mut self, er: &ElementRef, u: &[V3; 8], qd: &[V3; 8], damped: bool) {
+        for (p, plane) in er.plane.iter().enumerate() {
+            self.u[p] = plane.parts(u);
+            if damped {
+                self.qd[p] = plane.parts(qd);
+            }
+            self.f[p] = [[0.0; 3]; 5];
+        }
+    }
+}
+
+/// What stays fixed over one evaluation: the element, the request's weights, the paths it
+/// takes and the per-element data, shared by the passes over the points.
+struct Pass<'a> {
+    er: &'a ElementRef,
+    data: ElementData,
+    /// Weight of the stiffness tangent (the geometric part).
+    ck: f64,
+    /// Damping coefficient alpha_d (s), and whether it is nonzero.
+    ad: f64,
+    damped: bool,
+    ans: bool,
+    eas: bool,
+    /// Symmetric tangent (upper chunks and a mirror): undamped, or asked for.
+    sym: bool,
+    /// Rows of X per point (3 with ANS, 6 without), points per layer, in-plane positions.
+    per_point: usize,
+    npl: usize,
+    nip: usize,
+    /// The ANS rows of B(q) and of B(qbar), where they are set.
+    rows_q: Option<&'a AnsRows>,
+    rows_bar: Option<&'a AnsRows>,
+}
+
+/// One point's state after the first pass: derivatives of q and of the rates there, strains,
+/// the stresses without EAS and `(C G)^T (eps + alpha_d eps_dot)`.
+struct PointState {
+    r: [V3; 3],
+    rd: [V3; 3],
+    eps: [f64; 6],
+    s0: [f64; 6],
+    hp: [f64; 5],
+}
+
+/// The sums the second pass adds to: the force's parts per in-plane position, the ANS
+/// resultants of the force and the geometric stiffness.
+struct Sums<'a> {
+    parts_f: &'a mut [[V3; 5]],
+    ans: &'a mut AnsResultants,
+    geo: &'a mut Geometric,
+}
+
+impl<'a> Pass<'a> {
+    #[inline(always)]
+    fn new(
+        er: &'a ElementRef,
+        req: &EvalRequest,
+        data: ElementData,
+        per_point: usize,
+        (rows_q, rows_bar): (Option<&'a AnsRows>, Option<&'a AnsRows>),
+    ) -> Self {
+        let damped = er.damping != 0.0;
+        Pass {
+            er,
+            data,
+            ck: req.ck,
+            ad: er.damping,
+            damped,
+            ans: er.remedies.ans,
+            eas: er.remedies.eas,
+            sym: !damped || req.symmetric,
+            per_point,
+            npl: er.points_per_layer,
+            nip: er.points_in_plane.max(1),
+            rows_q,
+            rows_bar,
+        }
+    }
+
+    /// With ANS, the rows of `A` in X (the four dense ones) and `D A` in Y.
+    #[inline(always)]
+    fn start_rows<const F: bool>(&self, rows: &mut TangentRows) {
+        if let Some(rq) = self.rows_q {
+            rq.store(&mut rows.xs);
+            let d = &self.er.factors.d;
+            match (self.sym, self.rows_bar) {
+                (true, _) => rq.d_times::<F>(d, self.data.fsym, &mut rows.ys[..8]),
+                (false, Some(rb)) => rb.d_times::<F>(d, 1.0, &mut rows.ys[..8]),
+                (false, None) => unreachable!("the damped exact tangent builds the ANS rows of qbar"),
+            }
+        }
+    }
+
+    /// The first pass over the points of layer `l`: their states stored, the tangent's rows
+    /// from row `row` on (advanced past them); returns the layer's EAS residual without the
+    /// parameters, `h0 = sum w (C G)^T (eps + alpha_d eps_dot)`.
+    #[inline(always)]
+    fn first_pass<const F: bool, const W: usize, const H: bool>(
+        &self,
+        l: usize,
+        next: Option<&ElementRef>,
+        (points, parts): (&mut PointStates, &PositionParts),
+        rows: &mut TangentRows,
+        row: &mut usize,
+    ) -> [f64; 5] {
+        let (npl, nip) = (self.npl, self.nip);
+        let mut h0 = [0.0; 5];
+        if H && self.eas && !self.sym && !self.ans {
+            rows.gbar = [[0.0; 24]; 5];
+        }
+        for (ip, pt) in self.er.points[l * npl..(l + 1) * npl].iter().enumerate() {
             let gi = l * npl + ip;
             if let Some(n) = next {
                 n.prefetch_point(gi);
             }
-            let du = point_derivatives(&ws.parts_u[ip % nip], pt.zeta);
-            let (r, eps) = strain_of(&du, pt, samples.as_ref());
-            ws.r[gi] = r;
-            let mut eff = eps;
-            let mut rd = [[0.0; 3]; 3];
-            if damped {
-                let rate;
-                let rdp = point_derivatives(&ws.parts_qd[ip % nip], pt.zeta);
-                (rd, rate) = strain_rate(pt, &r, rdp, ans.then_some((&rate_z, &rate_s)));
-                for k in 0..6 {
-                    eff[k] += ad * rate[k];
-                }
-            }
-            let w = pt.w;
-            // s0 = C eff and h0 += w (C G)^T eff, as sums of rows (C is symmetric)
-            // (the point's (C G)^T eff is summed apart, so that h0's chain of dependent
-            // additions is one per point, not six)
-            let mut s0 = [0.0; 6];
-            let mut hp = [0.0; 5];
-            for (b, (cb, gb)) in pt.c_par.iter().zip(&pt.cg_par).enumerate() {
-                for a in 0..6 {
-                    s0[a] = madd::<F>(cb[a], eff[b], s0[a]);
-                }
-                if eas {
-                    for a in 0..5 {
-                        hp[a] = madd::<F>(gb[a], eff[b], hp[a]);
-                    }
-                }
-            }
+            let st = self.point_state::<F>(pt, &parts.u[ip % nip], &parts.qd[ip % nip]);
             for a in 0..5 {
-                h0[a] = madd::<F>(w, hp[a], h0[a]);
+                h0[a] = madd::<F>(pt.w, st.hp[a], h0[a]);
             }
-            if want_h {
-                let pf = &fac.points[gi];
-                let mut bi = [[0.0; 24]; 3];
-                b_in_plane(pt, &r, &mut bi);
-                // the transverse rows: with ANS those of the point's in-plane position (of q at
-                // 0..3 nip, of qbar after), set at the first layer's points; without, the point's
-                let pos = 3 * (ip % nip);
-                if ans && gi < nip {
-                    b_transverse(pt, &r, rows_q, rows3(&mut ws.bt, pos));
-                    if !sym {
-                        b_transverse(pt, &r, rows_bar, rows3(&mut ws.bt, 3 * nip + pos));
-                    }
-                }
-                let bt_point;
-                let bt = if ans {
-                    rows3_ref(&ws.bt, pos)
-                } else {
-                    let mut rows = [[0.0; 24]; 3];
-                    b_transverse(pt, &r, None, &mut rows);
-                    bt_point = rows;
-                    &bt_point
-                };
-                if sym {
-                    // X = Z, Y = fsym Z (and the transverse rows without ANS)
-                    z_rows::<F, W>(pf, (&bi, bt), rows3(&mut ws.xs, row), Some((rows3(&mut ws.ys, row), fsym)));
-                    if !ans {
-                        *rows3(&mut ws.xs, row + 3) = *bt;
-                        mat3_rows::<F>(&pf.ws, fsym, bt, rows3(&mut ws.ys, row + 3));
-                    }
-                } else {
-                    // Y from B(qbar): the symmetric part and d(damping stress)/dq through
-                    // B(q) qd in one product
-                    let rbar: [V3; 3] = array_of(|m| array_of(|d| fsym * r[m][d] + kd * rd[m][d]));
-                    let (bi_bar, bt_own) = &mut bbar;
-                    b_in_plane(pt, &rbar, bi_bar);
-                    let bt_bar = if ans {
-                        rows3_ref(&ws.bt, 3 * nip + pos)
-                    } else {
-                        b_transverse(pt, &rbar, None, bt_own);
-                        &*bt_own
-                    };
-                    let bbar_rows = (&*bi_bar, bt_bar);
-                    z_rows::<F, W>(pf, (&bi, bt), rows3(&mut ws.xs, row), None);
-                    z_rows::<F, W>(pf, bbar_rows, rows3(&mut ws.ys, row), None);
-                    if !ans {
-                        *rows3(&mut ws.xs, row + 3) = *bt;
-                        mat3_rows::<F>(&pf.ws, 1.0, bt_bar, rows3(&mut ws.ys, row + 3));
-                        if eas {
-                            // (with ANS Gbar follows from the rows of Y, as G1 from those of X)
-                            add_cgt_b::<F>(&mut ws.gbar, &pt.cg_par, bbar_rows, w);
-                        }
-                    }
-                }
-                row += per_point;
+            if H {
+                self.point_rows::<F, W>((gi, ip), pt, &st, rows, *row);
+                *row += self.per_point;
             }
-            ws.eps[gi] = eps;
-            ws.stress0[gi] = s0;
+            points.r[gi] = st.r;
+            points.eps[gi] = st.eps;
+            points.stress0[gi] = st.s0;
         }
-        if want_h && eas {
-            // The condensation -G1^T kaa^-1 Gbar as 5 more rows of X and Y, G1 = sum w (T^T C G)^T
-            // B(q) and Gbar the same with B(qbar) (fsym G1 when symmetric). The rows' fixed
-            // weights give M^T G1 and M^T Gbar (kaa^-1 = M M^T): from the layer's rows and the
-            // ANS rows it shares; Gbar of compatible transverse strains is the plain sum,
-            // multiplied here.
-            // (with ANS the eight rows of A first, then the layer's rows)
-            let weights = &fac.row_weights[l * npl * per_point..(l + 1) * npl * per_point];
-            let aw: &[[f64; 5]] = if ans { &fac.a_weights[l] } else { &[] };
-            let (xs_done, xs_rest) = ws.xs.split_at_mut(row);
-            let g1 = xs_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
-            let (ys_done, ys_rest) = ws.ys.split_at_mut(row);
-            let y = ys_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
-            let [qt, qe] = rows_q.map_or([&[][..], &[][..]], AnsRows::rows);
-            let segments = |t, e, layer| [(&aw[..aw.len().min(4)], t), (&aw[aw.len().min(4)..], e), (weights, layer)];
-            let x_segments = segments(qt, qe, &xs_done[layer_rows..]);
-            match (sym, rows_bar) {
-                (true, _) => {
-                    let mut out = WeightedOut { g: Some(g1), scaled: Some((y, -fsym)) };
-                    weighted_rows::<F, W, 3>(x_segments, &mut out);
-                }
-                (false, Some(rb)) => {
-                    weighted_rows::<F, W, 3>(x_segments, &mut WeightedOut { g: Some(g1), scaled: None });
-                    let [bt, be] = rb.rows();
-                    let y_segments = segments(bt, be, &ys_done[layer_rows..]);
-                    weighted_rows::<F, W, 3>(y_segments, &mut WeightedOut { g: None, scaled: Some((y, -1.0)) });
-                }
-                (false, None) => {
-                    weighted_rows::<F, W, 3>(x_segments, &mut WeightedOut { g: Some(g1), scaled: None });
-                    *y = mat5_times::<F>(&fac.eas_mt[l], &ws.gbar, -1.0);
+        h0
+    }
+
+    /// Strains, strain rates and the stresses without EAS at one point, from its in-plane
+    /// position's parts of u and of the rates.
+    #[inline(always)]
+    fn point_state<const F: bool>(&self, pt: &PointRef, parts_u: &[V3; 5], parts_qd: &[V3; 5]) -> PointState {
+        let du = point_derivatives(parts_u, pt.zeta);
+        let (r, eps) = strain_of(&du, pt, self.data.samples.as_ref());
+        let mut eff = eps;
+        let mut rd = [[0.0; 3]; 3];
+        if self.damped {
+            let rate;
+            let rdp = point_derivatives(parts_qd, pt.zeta);
+            let ans_rates = self.ans.then_some((&self.data.rate_z, &self.data.rate_s));
+            (rd, rate) = strain_rate(pt, &r, rdp, ans_rates);
+            for k in 0..6 {
+                eff[k] += self.ad * rate[k];
+            }
+        }
+        // s0 = C eff and hp = (C G)^T eff, as sums of rows (C is symmetric)
+        // (the point's (C G)^T eff is summed apart, so that h0's chain of dependent additions
+        // is one per point, not six)
+        let mut s0 = [0.0; 6];
+        let mut hp = [0.0; 5];
+        for (b, (cb, gb)) in pt.c_par.iter().zip(&pt.cg_par).enumerate() {
+            for a in 0..6 {
+                s0[a] = madd::<F>(cb[a], eff[b], s0[a]);
+            }
+            if self.eas {
+                for a in 0..5 {
+                    hp[a] = madd::<F>(gb[a], eff[b], hp[a]);
                 }
             }
-            row += 5;
         }
-        // Exact EAS solve: h0 + kaa alpha = 0.
+        PointState { r, rd, eps, s0, hp }
+    }
+
+    /// The tangent's rows of point `gi` (number `ip` in its layer) at row `row` of X and Y.
+    #[inline(always)]
+    fn point_rows<const F: bool, const W: usize>(
+        &self,
+        (gi, ip): (usize, usize),
+        pt: &PointRef,
+        st: &PointState,
+        rows: &mut TangentRows,
+        row: usize,
+    ) {
+        let (ans, nip) = (self.ans, self.nip);
+        let TangentRows { xs, ys, bt: bts, gbar } = rows;
+        let mut bi = [[0.0; 24]; 3];
+        b_in_plane(pt, &st.r, &mut bi);
+        // the transverse rows: with ANS those of the point's in-plane position (of q at
+        // 0..3 nip, of qbar after), set at the first layer's points; without, the point's
+        let pos = 3 * (ip % nip);
+        if ans && gi < nip {
+            b_transverse(pt, &st.r, self.rows_q, rows3(bts, pos));
+            if !self.sym {
+                b_transverse(pt, &st.r, self.rows_bar, rows3(bts, 3 * nip + pos));
+            }
+        }
+        let bt_point;
+        let bt = if ans {
+            rows3_ref(bts, pos)
+        } else {
+            let mut own = [[0.0; 24]; 3];
+            b_transverse(pt, &st.r, None, &mut own);
+            bt_point = own;
+            &bt_point
+        };
+        let pf = &self.er.factors.points[gi];
+        if self.sym {
+            // X = Z, Y = fsym Z (and the transverse rows without ANS)
+            let fsym = self.data.fsym;
+            z_rows::<F, W>(pf, (&bi, bt), rows3(xs, row), Some((rows3(ys, row), fsym)));
+            if !ans {
+                *rows3(xs, row + 3) = *bt;
+                mat3_rows::<F>(&pf.ws, fsym, bt, rows3(ys, row + 3));
+            }
+        } else {
+            let bt_bar = ans.then(|| rows3_ref(bts, 3 * nip + pos));
+            self.exact_rows::<F, W>((pt, pf), st, (&bi, bt, bt_bar), (xs, ys, gbar), row);
+        }
+    }
+
+    /// The damped exact tangent's rows of a point: Y from B(qbar), the symmetric part and
+    /// d(damping stress)/dq through B(q) qd in one product (`b`: the rows of B(q), and with ANS
+    /// the transverse rows of B(qbar)).
+    #[inline(always)]
+    fn exact_rows<const F: bool, const W: usize>(
+        &self,
+        (pt, pf): (&PointRef, &PointFactors),
+        st: &PointState,
+        (bi, bt, bt_bar): (&Rows3, &Rows3, Option<&Rows3>),
+        (xs, ys, gbar): (&mut [[f64; 24]], &mut [[f64; 24]], &mut G5),
+        row: usize,
+    ) {
+        let (fsym, kd) = (self.data.fsym, self.data.kd);
+        let (r, rd) = (&st.r, &st.rd);
+        let rbar: [V3; 3] = array_of(|m| array_of(|d| fsym * r[m][d] + kd * rd[m][d]));
+        let mut bi_bar = [[0.0; 24]; 3];
+        b_in_plane(pt, &rbar, &mut bi_bar);
+        let bt_own;
+        let bt_bar = match bt_bar {
+            Some(rows) => rows,
+            None => {
+                let mut own = [[0.0; 24]; 3];
+                b_transverse(pt, &rbar, None, &mut own);
+                bt_own = own;
+                &bt_own
+            }
+        };
+        let bbar_rows = (&bi_bar, bt_bar);
+        z_rows::<F, W>(pf, (bi, bt), rows3(xs, row), None);
+        z_rows::<F, W>(pf, bbar_rows, rows3(ys, row), None);
+        if !self.ans {
+            *rows3(xs, row + 3) = *bt;
+            mat3_rows::<F>(&pf.ws, 1.0, bt_bar, rows3(ys, row + 3));
+            if self.eas {
+                // (with ANS Gbar follows from the rows of Y, as G1 from those of X)
+                add_cgt_b::<F>(gbar, &pt.cg_par, bbar_rows, pt.w);
+            }
+        }
+    }
+
+    /// The condensation `-G1^T kaa^-1 Gbar` of layer `l` as 5 more rows of X and Y after the
+    /// layer's rows `layer` (see below).
+    #[inline(always)]
+    fn eas_rows<const F: bool, const W: usize>(&self, l: usize, rows: &mut TangentRows, layer: std::ops::Range<usize>) {
+        // G1 = sum w (T^T C G)^T B(q) and Gbar the same with B(qbar) (fsym G1 when symmetric).
+        // The rows' fixed weights give M^T G1 and M^T Gbar (kaa^-1 = M M^T): from the layer's
+        // rows and the ANS rows it shares; Gbar of compatible transverse strains is the plain
+        // sum, multiplied here.
+        // (with ANS the eight rows of A first, then the layer's rows)
+        let (fac, npl, per_point) = (&self.er.factors, self.npl, self.per_point);
+        let weights = &fac.row_weights[l * npl * per_point..(l + 1) * npl * per_point];
+        let aw: &[[f64; 5]] = if self.ans { &fac.a_weights[l] } else { &[] };
+        let (xs_done, xs_rest) = rows.xs.split_at_mut(layer.end);
+        let g1 = xs_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
+        let (ys_done, ys_rest) = rows.ys.split_at_mut(layer.end);
+        let y = ys_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
+        let [qt, qe] = self.rows_q.map_or([&[][..], &[][..]], AnsRows::rows);
+        let segments = |t, e, layer| [(&aw[..aw.len().min(4)], t), (&aw[aw.len().min(4)..], e), (weights, layer)];
+        let x_segments = segments(qt, qe, &xs_done[layer.start..]);
+        match (self.sym, self.rows_bar) {
+            (true, _) => {
+                let mut out = WeightedOut { g: Some(g1), scaled: Some((y, -self.data.fsym)) };
+                weighted_rows::<F, W, 3>(x_segments, &mut out);
+            }
+            (false, Some(rb)) => {
+                weighted_rows::<F, W, 3>(x_segments, &mut WeightedOut { g: Some(g1), scaled: None });
+                let [bt, be] = rb.rows();
+                let y_segments = segments(bt, be, &ys_done[layer.start..]);
+                weighted_rows::<F, W, 3>(y_segments, &mut WeightedOut { g: None, scaled: Some((y, -1.0)) });
+            }
+            (false, None) => {
+                weighted_rows::<F, W, 3>(x_segments, &mut WeightedOut { g: Some(g1), scaled: None });
+                *y = mat5_times::<F>(&fac.eas_mt[l], &rows.gbar, -1.0);
+            }
+        }
+    }
+
+    /// The exact EAS solve of layer `l`: `h0 + kaa alpha = 0` (zero without EAS).
+    #[inline(always)]
+    fn eas_parameters(&self, l: usize, h0: &[f64; 5]) -> [f64; 5] {
         let mut al = [0.0; 5];
-        if eas {
+        if self.eas {
+            let kinv = &self.er.eas_inv[l];
             for a in 0..5 {
                 al[a] = -(0..5).map(|b| kinv[a][b] * h0[b]).sum::<f64>();
             }
         }
-        if l < alpha.len() {
-            alpha[l] = al;
-        }
-        // Second pass: stresses with EAS, force, energy and geometric stiffness.
-        for (ip, pt) in pts.iter().enumerate() {
+        al
+    }
+
+    /// The second pass over the points of layer `l`: the stresses with the EAS parameters `al`,
+    /// added to the force's and the geometric stiffness' sums (the latter with `H`); returns the
+    /// layer's strain energy (J) when `want_energy`, else 0.
+    #[inline(always)]
+    fn second_pass<const F: bool, const H: bool>(
+        &self,
+        l: usize,
+        al: &[f64; 5],
+        points: &PointStates,
+        sums: Sums,
+        want_energy: bool,
+    ) -> f64 {
+        let (npl, nip, ans) = (self.npl, self.nip, self.ans);
+        let mut energy = 0.0;
+        for (ip, pt) in self.er.points[l * npl..(l + 1) * npl].iter().enumerate() {
             let gi = l * npl + ip;
-            let eps = &ws.eps[gi];
-            let s0 = &ws.stress0[gi];
+            let (eps, s0) = (&points.eps[gi], &points.stress0[gi]);
             let mut st = *s0;
             let mut ga = [0.0; 6];
             for a in 0..6 {
@@ -1070,60 +1279,65 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool, const P: bool>(
                 st[a] += ga[a];
             }
             let w = pt.w;
-            let r = &ws.r[gi];
             let sw = [st[0] * w, st[1] * w, st[2] * w, st[3] * w, st[4] * w, st[5] * w];
-            add_force_parts(&mut ws.parts_f[ip % nip], &sw, r, pt.zeta, ans);
+            add_force_parts(&mut sums.parts_f[ip % nip], &sw, &points.r[gi], pt.zeta, ans);
             if ans {
-                ansf.add(&sw, pt);
+                sums.ans.add(&sw, pt);
             }
             if want_energy {
-                let mut e = 0.0;
-                for a in 0..6 {
-                    // C eps: the stored C eff when there is no rate part
-                    let ce = if damped { (0..6).map(|b| pt.c_par[a][b] * eps[b]).sum::<f64>() } else { s0[a] };
-                    e += eps[a] * (ce + 2.0 * ga[a]);
-                }
-                for a in 0..5 {
-                    for b in 0..5 {
-                        e += al[a] * pt.gcg[a][b] * al[b];
-                    }
-                }
-                out.energy += 0.5 * w * e;
+                energy += 0.5 * w * self.point_energy(pt, (eps, s0), &ga, al);
             }
-            if want_h {
-                let w = pt.w * ck;
+            if H {
+                let w = pt.w * self.ck;
                 let t: [f64; 6] = array_of(|a| w * st[a]);
-                geo.add::<F>(&t, pt, ans);
+                sums.geo.add::<F>(&t, pt, ans);
             }
         }
+        energy
     }
-    for (plane, t) in er.plane.iter().zip(&ws.parts_f) {
-        plane.add_transposed(t, &mut out.f);
+
+    /// `eps^T (C eps + 2 ga) + al^T G^T C G al` at one point (twice its energy density, J/m^3),
+    /// with `ga = C G al`.
+    #[inline(always)]
+    fn point_energy(&self, pt: &PointRef, (eps, s0): (&[f64; 6], &[f64; 6]), ga: &[f64; 6], al: &[f64; 5]) -> f64 {
+        let mut e = 0.0;
+        for a in 0..6 {
+            // C eps: the stored C eff when there is no rate part
+            let ce = if self.damped { (0..6).map(|b| pt.c_par[a][b] * eps[b]).sum::<f64>() } else { s0[a] };
+            e += eps[a] * (ce + 2.0 * ga[a]);
+        }
+        for a in 0..5 {
+            for b in 0..5 {
+                e += al[a] * pt.gcg[a][b] * al[b];
+            }
+        }
+        e
     }
-    if let Some(rq) = rows_q {
-        ansf.add_force(&mut out.f, rq);
-    }
-    if want_h {
-        // H = X^T Y over all rows (upper chunks when symmetric)
-        // (the ANS thickness rows are added apart)
-        let g0 = if ans { 4 } else { 0 };
-        let (x, y) = (&ws.xs[g0..row], &ws.ys[g0..row]);
-        if sym {
-            store_xt_y::<F, W, true>(&mut out.h, x, y);
+
+    /// `h = X^T Y` over the rows `..end` (upper chunks when symmetric; the ANS thickness rows
+    /// added apart), plus the geometric stiffness, mirrored when symmetric.
+    #[inline(always)]
+    fn finish_tangent<const F: bool, const W: usize>(
+        &self,
+        rows: &TangentRows,
+        end: usize,
+        geo: &mut Geometric,
+        h: &mut [[f64; 24]; 24],
+    ) {
+        let g0 = if self.ans { 4 } else { 0 };
+        let (x, y) = (&rows.xs[g0..end], &rows.ys[g0..end]);
+        if self.sym {
+            store_xt_y::<F, W, true>(h, x, y);
         } else {
-            store_xt_y::<F, W, false>(&mut out.h, x, y);
+            store_xt_y::<F, W, false>(h, x, y);
         }
-        if let Some(rq) = rows_q {
-            rq.add_thickness_rows::<F>(&mut out.h, &ws.ys[..4], sym);
+        if let Some(rq) = self.rows_q {
+            rq.add_thickness_rows::<F>(h, &rows.ys[..4], self.sym);
         }
-        geo.finish(&mut out.h, er, ans, sym);
-        if sym {
+        geo.finish(h, self.er, self.ans, self.sym);
+        if self.sym {
             // exactly symmetric: the upper triangle is the one computed in full
-            mirror_upper(&mut out.h);
+            mirror_upper(h);
         }
     }
-    if !out.f.iter().all(|v| v.is_finite()) || !out.energy.is_finite() {
-        return Err(KernelError::NonFinite);
-    }
-    Ok(())
 }
