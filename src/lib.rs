@@ -84,6 +84,7 @@ mod output;
 pub mod problem;
 #[cfg(not(feature = "internals"))]
 mod problem;
+mod profile_cholesky;
 #[cfg(feature = "internals")]
 #[doc(hidden)]
 pub mod section;

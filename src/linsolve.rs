@@ -9,8 +9,10 @@
 //!
 //! Sparse Cholesky is supernodal: on the 6x6 node blocks of a shell's pattern it is 1.7-5x faster
 //! than the simplicial variant that faer's flop heuristic picks for these matrices
-//! (BENCHMARKS.md, "Linear solver"). Tiny systems (up to [`DENSE_LIMIT`] unknowns) are
-//! factorized as dense matrices.
+//! (BENCHMARKS.md, "Linear solver"). Small symmetric systems (up to [`PROFILE_LIMIT`] unknowns,
+//! the report cases' meshes) are factorized in a profile ([`crate::profile_cholesky`]), 1.3-1.6x
+//! faster there than supernodal or dense; small unsymmetric or indefinite ones (up to
+//! [`DENSE_LIMIT`]) by dense LU.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -25,6 +27,7 @@ use faer::{Conj, MatMut, Par, Side};
 
 use crate::gmres::{GmresWork, Operator};
 use crate::memory::{bytes_text, try_copy, try_vec, AllocError, FactorSizes, LU_PER_CHOLESKY};
+use crate::profile_cholesky::ProfileCholesky;
 use crate::split_cholesky::{Split, SplitCholesky};
 
 /// A failed factorization or solve.
@@ -82,6 +85,8 @@ enum Factored {
     Krylov,
     /// The split Cholesky factorization (two halves on two threads).
     SplitLlt,
+    /// The profile Cholesky factorization.
+    ProfileLlt,
 }
 
 /// How unsymmetric matrices are solved (sparse methods; dense systems always use LU).
@@ -182,14 +187,19 @@ impl Operator for KrylovOp<'_> {
     }
 }
 
-/// Up to this many unknowns the system is factorized as a dense matrix (measured crossover on
-/// the clamped plate, BENCHMARKS.md "Linear solver": dense wins at 36 unknowns, ties at 120).
+/// Up to this many unknowns an unsymmetric or indefinite system is factorized as a dense
+/// matrix by LU (BENCHMARKS.md "Linear solver": dense wins at 36 unknowns, ties at 120).
 pub const DENSE_LIMIT: usize = 100;
+
+/// Up to this many unknowns symmetric systems are factorized in a profile
+/// ([`crate::profile_cholesky`]; measured crossover with the supernodal factorization on the
+/// clamped plate between 432 and 660 unknowns, BENCHMARKS.md "Linear solver").
+pub const PROFILE_LIMIT: usize = 500;
 
 /// How the linear systems are factorized.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
-    /// Dense up to [`DENSE_LIMIT`] unknowns, sparse supernodal above.
+    /// Profile up to [`PROFILE_LIMIT`] unknowns, sparse supernodal above.
     Auto,
     /// Always dense (n x n storage).
     Dense,
@@ -197,13 +207,18 @@ pub enum Method {
     Supernodal,
     /// Always sparse simplicial.
     Simplicial,
+    /// Cholesky in the variable band of a reverse Cuthill-McKee ordering
+    /// ([`crate::profile_cholesky`]); unsymmetric and indefinite matrices by dense LU up to
+    /// [`DENSE_LIMIT`] unknowns, sparse LU above.
+    Profile,
 }
 
 impl Method {
-    /// The method used for `n` unknowns: Auto is dense up to [`DENSE_LIMIT`], supernodal above.
+    /// The method used for `n` unknowns: Auto is profile up to [`PROFILE_LIMIT`], supernodal
+    /// above.
     pub fn resolve(self, n: usize) -> Method {
         match self {
-            Method::Auto if n <= DENSE_LIMIT => Method::Dense,
+            Method::Auto if n <= PROFILE_LIMIT => Method::Profile,
             Method::Auto => Method::Supernodal,
             m => m,
         }
@@ -217,6 +232,7 @@ impl Method {
             "dense" => Some(Method::Dense),
             "supernodal" => Some(Method::Supernodal),
             "simplicial" => Some(Method::Simplicial),
+            "profile" => Some(Method::Profile),
             _ => None,
         }
     }
@@ -285,6 +301,8 @@ pub struct LinearSolver {
     /// parallel factorization (None: not yet, or `split_unusable`).
     split: Option<Box<SplitCholesky>>,
     split_unusable: bool,
+    /// The profile factorization ([`Method::Profile`]), built on the first one.
+    profile: Option<Box<ProfileCholesky>>,
 }
 
 /// An ordering given to the solver: `perm[new] = old`, its inverse, and where its first cut
@@ -376,6 +394,7 @@ impl LinearSolver {
             ordering_kept: false,
             split: None,
             split_unusable: false,
+            profile: None,
         })
     }
 
@@ -520,6 +539,14 @@ impl LinearSolver {
         if self.method == Method::Dense || n == 0 {
             let dense = n * n;
             return Ok(FactorSizes { values: dense, scratch: 64 * n * 8, symbolic: 2 * n * 8, lu: 0 });
+        }
+        if self.method == Method::Profile {
+            let p = self.profile()?;
+            let values = p.len_values() as u64;
+            // (the LU of an unsymmetric or indefinite matrix: dense, or sparse with the fill of
+            // about LU_PER_CHOLESKY times a Cholesky factor, which the profile bounds)
+            let lu = if n as usize <= DENSE_LIMIT { n * n } else { LU_PER_CHOLESKY.saturating_mul(values) };
+            return Ok(FactorSizes { values, scratch: 8 * n, symbolic: p.index_bytes(), lu: 8 * lu });
         }
         let dim = self.n;
         let par = self.cholesky_par();
@@ -700,6 +727,15 @@ impl LinearSolver {
         Ok(())
     }
 
+    /// The profile factorization's ordering and storage, built once.
+    fn profile(&mut self) -> Result<&mut ProfileCholesky, LinearError> {
+        if self.profile.is_none() {
+            let p = ProfileCholesky::new(self.n, self.pattern.col_ptr(), self.pattern.row_idx())?;
+            self.profile = Some(Box::new(p));
+        }
+        Ok(self.profile.as_mut().expect("built above"))
+    }
+
     fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
         self.pattern.as_ref()
     }
@@ -728,7 +764,12 @@ impl LinearSolver {
         if self.method == Method::Dense {
             return self.factorize_dense(vals, symmetric);
         }
-        if symmetric {
+        if symmetric && self.method == Method::Profile {
+            let ok = self.profile()?.factorize(vals);
+            if self.record_llt(ok, Factored::ProfileLlt) {
+                return Ok(());
+            }
+        } else if symmetric {
             let (ok, kind) = if self.split_ready()? {
                 (self.split_numeric(vals), Factored::SplitLlt)
             } else {
@@ -745,6 +786,10 @@ impl LinearSolver {
             } else if self.factorize_krylov(vals)? {
                 return Ok(());
             }
+        }
+        if self.method == Method::Profile && self.n <= DENSE_LIMIT {
+            // (small unsymmetric or indefinite systems: dense LU)
+            return self.factorize_dense(vals, false);
         }
         self.factorize_lu(vals)
     }
@@ -844,6 +889,7 @@ impl LinearSolver {
                 lu.solve_in_place_with_conj(Conj::No, mat, par, MemStack::new(&mut self.mem));
             }
             Factored::Krylov => return self.solve_krylov(rhs),
+            Factored::ProfileLlt => self.profile.as_mut().expect("factorized").solve(rhs),
             Factored::SplitLlt => {
                 let pool = self.pool.as_ref().and_then(|p| p.pool.as_ref());
                 self.split.as_mut().expect("factorized").solve(rhs, pool);
@@ -962,7 +1008,7 @@ mod tests {
             {
                 let (cp, ri, v) = matrix(n, shift, skew);
                 let b: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();
-                let methods = [Method::Auto, Method::Dense, Method::Supernodal, Method::Simplicial];
+                let methods = [Method::Auto, Method::Dense, Method::Supernodal, Method::Simplicial, Method::Profile];
                 for (m, unsym) in methods.into_iter().flat_map(|m| [(m, Unsymmetric::Krylov), (m, Unsymmetric::Lu)]) {
                     let mut s = LinearSolver::with_method(n, &cp, &ri, m).unwrap();
                     s.unsymmetric = unsym;
@@ -981,7 +1027,7 @@ mod tests {
         }
         let (cp, ri, mut v) = matrix(20, 0.0, 0.0);
         v.iter_mut().for_each(|e| *e = 0.0);
-        for m in [Method::Dense, Method::Supernodal, Method::Simplicial] {
+        for m in [Method::Dense, Method::Supernodal, Method::Simplicial, Method::Profile] {
             // refused by the factorization (dense) or by the solve (sparse LU gives non-finite values)
             let mut s = LinearSolver::with_method(20, &cp, &ri, m).unwrap();
             let mut x = vec![1.0; 20];

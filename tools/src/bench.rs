@@ -230,8 +230,9 @@ pub fn plate_iteration(n: usize, threads: usize, repeats: usize) -> (usize, f64,
 /// Factorization + solve of the clamped plate's tangent (n x n elements) by each linear-solver
 /// method, round-robin over the methods so that load drift hits them alike, timed in thread
 /// CPU time: (unknowns, median
-/// microseconds per factorization and solve for dense, sparse supernodal, sparse simplicial).
-pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 3]) {
+/// microseconds per factorization and solve for dense, sparse supernodal, sparse simplicial,
+/// profile).
+pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 4]) {
     let model = Model::new(&square_plate(n, 1)).expect("model");
     let mut asm = Assembly::new(&model).expect("assembly");
     let x = model.reference_state();
@@ -239,7 +240,7 @@ pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 3]) {
     let mut f = vec![0.0; x.len()];
     let mut eas = vec![[0.0; 5]; model.elements.len() * model.section.layers.len()];
     asm.internal(&model, (&x, &v), Some(TangentWeights::STIFFNESS), &mut eas, &mut f).expect("assembly");
-    let methods = [Method::Dense, Method::Supernodal, Method::Simplicial];
+    let methods = [Method::Dense, Method::Supernodal, Method::Simplicial, Method::Profile];
     let mut solvers: Vec<LinearSolver> = methods
         .iter()
         .map(|&m| LinearSolver::with_method(asm.n, &asm.col_ptr, &asm.row_idx, m).expect("linear solver"))
@@ -265,7 +266,7 @@ pub fn linear_timing(n: usize, repeats: usize) -> (usize, [f64; 3]) {
         }
     }
     let med: Vec<f64> = times.into_iter().map(|t| stats(t).0).collect();
-    (asm.n, [med[0], med[1], med[2]])
+    (asm.n, [med[0], med[1], med[2], med[3]])
 }
 
 /// Least-squares slope of log(y) against log(x).

@@ -128,12 +128,12 @@ pub fn scaling(args: &[String]) -> Result<(), String> {
 /// Factorization + solve by each linear-solver method.
 pub fn linear(args: &[String]) -> Result<(), String> {
     let sizes = sizes_arg(args, 1, &[2, 4, 6, 8, 10, 12, 16, 24, 32])?;
-    println!("| plate | unknowns | dense (us) | sparse supernodal (us) | sparse simplicial (us) | auto picks |");
-    println!("|---|---|---|---|---|---|");
+    println!("| plate | unknowns | dense (us) | sparse supernodal (us) | sparse simplicial (us) | profile (us) | auto picks |");
+    println!("|---|---|---|---|---|---|---|");
     for &n in &sizes {
         let (dofs, t) = linear_timing(n, 9);
         let pick = format!("{:?}", ancf_shell::linsolve::Method::Auto.resolve(dofs)).to_lowercase();
-        println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {:.1} | {pick} |", t[0], t[1], t[2]);
+        println!("| {n}x{n} | {dofs} | {:.1} | {:.1} | {:.1} | {:.1} | {pick} |", t[0], t[1], t[2], t[3]);
     }
     Ok(())
 }
