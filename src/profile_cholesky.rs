@@ -1,9 +1,9 @@
 //! Cholesky factorization in a variable band (profile, or envelope) for small systems.
 //!
 //! On the small meshes of co-simulation models the sparse supernodal factorization spends most
-//! of its time in per-supernode overhead: a 4x4 plate (120 unknowns) takes about 45 us for some
-//! 10^5 multiply-adds. Ordered by reverse Cuthill-McKee, a shell's unknowns lie in a narrow band
-//! (about seven nodes' coordinates wide for a mesh six elements across), and a factor that keeps
+//! of its time in per-supernode overhead: a 4x4 plate (120 unknowns) took about 45 us for some
+//! 8 * 10^4 multiply-adds. Ordered by reverse Cuthill-McKee, a shell's unknowns lie in a narrow
+//! band (about 50 values per column of the factor for a mesh six elements across), and a factor that keeps
 //! each column from the diagonal down to the last row whose band reaches it holds all of its
 //! fill. The columns are stored one after the other, and the factorization is right-looking:
 //! each finished column updates the columns its entries reach by contiguous multiply-adds, with
