@@ -10,7 +10,7 @@
 //! Sparse Cholesky is supernodal: on the 6x6 node blocks of a shell's pattern it is 1.7-5x faster
 //! than the simplicial variant that faer's flop heuristic picks for these matrices
 //! (BENCHMARKS.md, "Linear solver"). Small symmetric systems (up to [`PROFILE_LIMIT`] unknowns,
-//! the report cases' meshes) are factorized in a profile ([`crate::profile_cholesky`]), 1.3-1.6x
+//! the report cases' meshes) are factorized in a profile ([`crate::profile_cholesky`]), 1.1-1.5x
 //! faster there than supernodal or dense; small unsymmetric or indefinite ones (up to
 //! [`DENSE_LIMIT`]) by dense LU.
 

@@ -43,13 +43,20 @@ impl ProfileCholesky {
         for (new, &old) in perm.iter().enumerate() {
             inverse[old] = new;
         }
-        // the first column of each row: the smallest new index among its entries (the
-        // pattern is symmetric, so the entries of old column `perm[i]` are those of row i);
+        // the first column of each row (new numbering), over the entries of both triangles, so
+        // that a pattern that is not structurally symmetric keeps every lower entry inside;
         // then each column's last row, as the running maximum over the rows
+        let mut first: Vec<usize> = (0..n).collect();
+        for (old_col, rows) in col_ptr.windows(2).enumerate() {
+            for &old_row in &row_idx[rows[0]..rows[1]] {
+                let (a, b) = (inverse[old_row], inverse[old_col]);
+                let (i, j) = (a.max(b), a.min(b));
+                first[i] = first[i].min(j);
+            }
+        }
         let mut last: Vec<usize> = try_vec(n, 0, "profile")?;
-        for (i, &old) in perm.iter().enumerate() {
-            let first = row_idx[col_ptr[old]..col_ptr[old + 1]].iter().map(|&r| inverse[r]).min().unwrap_or(i).min(i);
-            last[first] = last[first].max(i);
+        for (i, &f) in first.iter().enumerate() {
+            last[f] = last[f].max(i);
         }
         for j in 0..n {
             last[j] = last[j].max(j);
@@ -237,7 +244,7 @@ pub fn reverse_cuthill_mckee(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> 
         if visited[seed] {
             continue;
         }
-        let root = peripheral(seed, (col_ptr, row_idx), &mut level, &mut queue);
+        let root = peripheral(seed, (col_ptr, row_idx), (&visited, &mut level), &mut queue);
         let begin = order.len();
         visited[root] = true;
         order.push(root);
@@ -255,16 +262,18 @@ pub fn reverse_cuthill_mckee(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> 
         }
     }
     order.reverse();
+    debug_assert_eq!(order.len(), n, "every vertex ordered once");
     Ok(order)
 }
 
 /// A pseudo-peripheral vertex of the part holding `seed` (George and Liu): repeated
 /// breadth-first searches from a vertex of least degree in the last level, while the depth
-/// grows.
+/// grows. The searches stay among the vertices not yet `visited` (a pattern that is not
+/// structurally symmetric may lead from one part into another that is already ordered).
 fn peripheral(
     seed: usize,
     (col_ptr, row_idx): (&[usize], &[usize]),
-    level: &mut [usize],
+    (visited, level): (&[bool], &mut [usize]),
     queue: &mut Vec<usize>,
 ) -> usize {
     let degree = |v: usize| col_ptr[v + 1] - col_ptr[v];
@@ -280,7 +289,7 @@ fn peripheral(
             let v = queue[head];
             head += 1;
             for &w in &row_idx[col_ptr[v]..col_ptr[v + 1]] {
-                if level[w] == usize::MAX {
+                if level[w] == usize::MAX && !visited[w] {
                     level[w] = level[v] + 1;
                     queue.push(w);
                 }
@@ -388,6 +397,62 @@ mod tests {
             }
         }
         assert!(!p.factorize(&vals));
+    }
+
+    /// A pattern that holds an entry on one side of the diagonal only (an explicit zero whose
+    /// mirror is not stored), on either side: the entry stays inside the profile wherever the
+    /// ordering puts it, and the symmetric values solve.
+    #[test]
+    fn keeps_entries_of_a_pattern_that_is_not_symmetric() {
+        // a 5x5 matrix coupling 0-1 and 3-4, plus a stored zero at (4, 0) or at (0, 4) alone
+        for one_sided in [(4, 0), (0, 4)] {
+            let mut cols: Vec<Vec<(usize, f64)>> = (0..5).map(|j| vec![(j, 4.0 + j as f64)]).collect();
+            for (a, b) in [(0, 1), (1, 0), (3, 4), (4, 3)] {
+                cols[b].push((a, 1.0));
+            }
+            cols[one_sided.1].push((one_sided.0, 0.0));
+            let (mut cp, mut ri, mut vals) = (vec![0], Vec::new(), Vec::new());
+            for mut c in cols {
+                c.sort_by_key(|e| e.0);
+                ri.extend(c.iter().map(|e| e.0));
+                vals.extend(c.iter().map(|e| e.1));
+                cp.push(ri.len());
+            }
+            let mut p = ProfileCholesky::new(5, &cp, &ri).unwrap();
+            assert!(p.factorize(&vals));
+            let x = [1.0, 2.0, -1.0, 0.5, 3.0];
+            let mut b = multiply(&cp, &ri, &vals, &x);
+            p.solve(&mut b);
+            assert!(b.iter().zip(&x).all(|(a, c)| (a - c).abs() < 1e-14), "{one_sided:?}: {b:?}");
+        }
+    }
+
+    /// On a grid's pattern with a third of its off-diagonal entries stored on one side only,
+    /// the ordering is a permutation and every stored entry that falls in the lower triangle
+    /// lies inside its column's part of the profile.
+    #[test]
+    fn the_profile_holds_every_entry_of_a_pattern_that_is_not_symmetric() {
+        let (n, cp, ri, _) = grid(5, 2);
+        let (mut cp2, mut ri2) = (vec![0], Vec::new());
+        for j in 0..n {
+            ri2.extend(ri[cp[j]..cp[j + 1]].iter().copied().filter(|&i| !(i < j && (i + 2 * j) % 3 == 0)));
+            cp2.push(ri2.len());
+        }
+        assert!(ri2.len() < ri.len());
+        let p = ProfileCholesky::new(n, &cp2, &ri2).unwrap();
+        let mut inverse = vec![usize::MAX; n];
+        for (new, &old) in p.perm.iter().enumerate() {
+            assert_eq!(std::mem::replace(&mut inverse[old], new), usize::MAX, "{old} ordered twice");
+        }
+        assert!(inverse.iter().all(|&v| v < n), "every unknown ordered");
+        for j in 0..n {
+            for &r in &ri2[cp2[j]..cp2[j + 1]] {
+                let (a, b) = (inverse[r], inverse[j]);
+                if a >= b {
+                    assert!(a <= p.last[b], "entry ({a}, {b}) outside column {b} (last row {})", p.last[b]);
+                }
+            }
+        }
     }
 
     #[test]
