@@ -130,6 +130,18 @@ pub fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], b: &mut [f64; N]) -> bo
     true
 }
 
+/// `a * b + c`, fused (one rounding) in the copies compiled with FMA (`F = true`: the element
+/// kernel's and the profile factorization's), two operations in the portable ones (where
+/// `mul_add` would be a slow library call). Rust never contracts `a * b + c` itself.
+#[inline(always)]
+pub(crate) fn madd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if F {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
 /// `[f(0), f(1), .., f(N - 1)]`, always inlined: `std::array::from_fn` in the element
 /// kernel is at times left as a call by the inliner, and a call leaves the kernel's SIMD
 /// features behind (the callee is compiled for the baseline CPU).

@@ -14,6 +14,7 @@
 //! there, and `last` does not decrease, so a column's update reaches only rows the updated
 //! columns hold.
 
+use crate::math::madd;
 use crate::memory::{try_vec, try_with_capacity, AllocError};
 
 /// The profile factorization of matrices on one pattern: the ordering, the profile and its
@@ -218,16 +219,6 @@ fn dot<const F: bool>(a: &[f64], b: &[f64]) -> f64 {
         s = madd::<F>(*x, *y, s);
     }
     s
-}
-
-/// `a * b + c`, fused in the copy compiled with FMA.
-#[inline(always)]
-fn madd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if F {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
-    }
 }
 
 /// The reverse Cuthill-McKee ordering of the pattern's graph (`perm[new] = old`): each

@@ -409,17 +409,6 @@ unsafe fn evaluate_avx512(
     evaluate_impl::<true, 8>(er, req, ws, alpha, out)
 }
 
-/// `a * b + c`, fused (one rounding) in the FMA copy `F = true`, two operations in the portable
-/// one (where `mul_add` would be a slow library call). Rust never contracts `a * b + c` itself.
-#[inline(always)]
-fn madd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if F {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
-    }
-}
-
 /// `h[i0 + r][j0 + c] = sum_k x[k][i0 + r] y[k][j0 + c]` on one `R x C` tile, accumulated in
 /// registers over all rows `k` and stored to `h` once.
 #[inline(always)]
