@@ -36,8 +36,8 @@ pub struct ProfileCholesky {
 }
 
 impl ProfileCholesky {
-    /// The ordering and profile of the `n` x `n` pattern (CSC, both triangles of a structurally
-    /// symmetric matrix).
+    /// The ordering and profile of the `n` x `n` pattern (CSC, both triangles; an entry stored on
+    /// one side only is kept too, and read where it falls in the lower triangle of the new order).
     pub fn new(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result<Self, AllocError> {
         let perm = reverse_cuthill_mckee(n, col_ptr, row_idx)?;
         let mut inverse = try_vec(n, 0, "profile ordering")?;
@@ -47,7 +47,10 @@ impl ProfileCholesky {
         // the first column of each row (new numbering), over the entries of both triangles, so
         // that a pattern that is not structurally symmetric keeps every lower entry inside;
         // then each column's last row, as the running maximum over the rows
-        let mut first: Vec<usize> = (0..n).collect();
+        let mut first: Vec<usize> = try_vec(n, 0, "profile")?;
+        for (i, f) in first.iter_mut().enumerate() {
+            *f = i;
+        }
         for (old_col, rows) in col_ptr.windows(2).enumerate() {
             for &old_row in &row_idx[rows[0]..rows[1]] {
                 let (a, b) = (inverse[old_row], inverse[old_col]);
@@ -59,11 +62,9 @@ impl ProfileCholesky {
         for (i, &f) in first.iter().enumerate() {
             last[f] = last[f].max(i);
         }
-        for j in 0..n {
-            last[j] = last[j].max(j);
-            if j > 0 {
-                last[j] = last[j].max(last[j - 1]);
-            }
+        // (first[j] <= j, so last[j] >= j already)
+        for j in 1..n {
+            last[j] = last[j].max(last[j - 1]);
         }
         let mut start = try_vec(n + 1, 0, "profile")?;
         for j in 0..n {
@@ -107,11 +108,9 @@ impl ProfileCholesky {
             self.l[p] = vals[k];
         }
         #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                // SAFETY: the CPU supports the features the function is compiled for.
-                return unsafe { factor_columns_fma(&mut self.l, &self.last, &self.start) };
-            }
+        if has_fma() {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            return unsafe { factor_columns_fma(&mut self.l, &self.last, &self.start) };
         }
         factor_columns::<false>(&mut self.l, &self.last, &self.start)
     }
@@ -123,20 +122,28 @@ impl ProfileCholesky {
             *yi = rhs[old];
         }
         #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                // SAFETY: the CPU supports the features the function is compiled for.
-                unsafe { substitute_fma(&self.l, &self.last, &self.start, y) };
-            } else {
-                substitute::<false>(&self.l, &self.last, &self.start, y);
-            }
-        }
+        let fma = has_fma();
         #[cfg(not(target_arch = "x86_64"))]
-        substitute::<false>(&self.l, &self.last, &self.start, y);
+        let fma = false;
+        if fma {
+            // SAFETY: the CPU supports the features the function is compiled for (checked above).
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                substitute_fma(&self.l, &self.last, &self.start, y)
+            };
+        } else {
+            substitute::<false>(&self.l, &self.last, &self.start, y);
+        }
         for (yi, &old) in y.iter().zip(&self.perm) {
             rhs[old] = *yi;
         }
     }
+}
+
+/// Whether the CPU runs the AVX2 + FMA copies.
+#[cfg(target_arch = "x86_64")]
+fn has_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
 #[cfg(target_arch = "x86_64")]
