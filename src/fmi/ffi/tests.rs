@@ -9,14 +9,24 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 type Log = Arc<Mutex<Vec<(fmi2Status, String)>>>;
 
-/// A resources directory with the Iso plate scene, shared by the tests of this process.
+/// A resources directory with the Iso plate scene, shared by the tests of this process. Named
+/// by the scene's hash, so that test runs reuse one directory instead of leaving one per
+/// process; the scene is written under a temporary name and renamed, so that test processes
+/// running at once never read a half-written file.
 fn resources() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("ancf-shell-ffi-tests-{}", std::process::id())).join("resources");
-        std::fs::create_dir_all(&dir).unwrap();
         let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/scenes/iso_plate.json");
-        std::fs::copy(scene, dir.join("iso_plate.json")).unwrap();
+        let text = std::fs::read(scene).unwrap();
+        let tag: String = crate::fmi::hash::sha256(&text)[..6].iter().map(|b| format!("{b:02x}")).collect();
+        let dir = std::env::temp_dir().join(format!("ancf-shell-ffi-tests-{tag}")).join("resources");
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("iso_plate.json");
+        if std::fs::read(&file).ok().as_deref() != Some(&text[..]) {
+            let tmp = dir.with_file_name(format!("scene.{}.tmp", std::process::id()));
+            std::fs::write(&tmp, &text).unwrap();
+            std::fs::rename(&tmp, &file).unwrap();
+        }
         dir
     })
 }
