@@ -2,10 +2,12 @@
 against the standard's schema, results bit-identical to the FMI 2.0 FMU of the same scene through
 fmpy, quasi-static static scenes, the FMI 3.0 meaning of a discarded step, FMU states, and the
 FMI 3.0 misuse matrix from the FMU's own table (allowed_states_fmi3.json)."""
+import atexit
 import ctypes
 import json
 import os
 import pathlib
+import shutil
 import zipfile
 from ctypes import byref, c_bool, c_char_p, c_double, c_int, c_size_t, c_uint32, c_void_p
 
@@ -30,6 +32,13 @@ SCENES = [s.stem for s in BUNDLED + TEST_SCENES]
 
 def fmu3(fmu, name):
     return fmu(f"{name}_fmi3")
+
+
+@atexit.register
+def _cleanup():
+    """The FMUs the slaves unpacked, removed when the tests end."""
+    for d in Slave3._dirs.values():
+        shutil.rmtree(d, ignore_errors=True)
 
 
 class Slave3:

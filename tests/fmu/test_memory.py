@@ -21,7 +21,7 @@ CHILD = textwrap.dedent("""
     from fmpy import calloc, extract, free, read_model_description, simulate_fmu
     from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                            fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-    huge, small = sys.argv[1], sys.argv[2]
+    huge, small, unzipdir = sys.argv[1], sys.argv[2], sys.argv[4]
     messages = []
     def logger(env, inst, status, category, message):
         messages.append(message.decode().replace("%%", "%"))
@@ -30,7 +30,7 @@ CHILD = textwrap.dedent("""
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     md = read_model_description(huge)
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(huge),
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(huge, unzipdir=unzipdir),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="huge")
     try:
         s.instantiate(callbacks=cb)
@@ -55,7 +55,8 @@ def test_huge_model_is_refused_and_the_master_goes_on(tmp_path, fmu):
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert "needs an estimated" in p.stderr  # the packager's note: not built on this machine
-    child = subprocess.run([sys.executable, "-c", CHILD, str(huge), fmu("iso_plate_static"), str(4 << 30)],
+    child = subprocess.run([sys.executable, "-c", CHILD, str(huge), fmu("iso_plate_static"), str(4 << 30),
+                            str(tmp_path / "unzipped")],
                            capture_output=True, text=True, timeout=300)
     print(child.stdout, child.stderr)
     assert child.returncode == 0, f"the master process died: {child.returncode} {child.stderr}"

@@ -67,7 +67,7 @@ def test_serialized_state_in_another_process(fmu, tmp_path):
     assert np.array_equal(a, b)
 
 
-def test_fmpy_continue_from_serialized_state(fmu):
+def test_fmpy_continue_from_serialized_state(fmu, tmp_path):
     """fmpy's own pattern (tests/test_fmu_state.py): stop early, serialize, continue in a new
     simulate_fmu call; the continued run equals the uninterrupted one."""
     full = simulate_fmu(fmu("ort_cylinder"), stop_time=0.02, output_interval=H)
@@ -83,7 +83,7 @@ def test_fmpy_continue_from_serialized_state(fmu):
     from fmpy.fmi2 import FMU2Slave
     path = fmu("ort_cylinder")
     md = read_model_description(path)
-    d = extract(path)
+    d = extract(path, unzipdir=tmp_path / "unzipped")
     inst = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier)
     inst.instantiate()
     simulate_fmu(path, stop_time=0.02, output_interval=H, fmu_instance=inst, model_description=md,
