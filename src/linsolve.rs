@@ -10,9 +10,9 @@
 //! Sparse Cholesky is supernodal: on the 6x6 node blocks of a shell's pattern it is 1.7-5x faster
 //! than the simplicial variant that faer's flop heuristic picks for these matrices
 //! (BENCHMARKS.md, "Linear solver"). Small symmetric systems (up to [`PROFILE_LIMIT`] unknowns,
-//! the report cases' meshes) are factorized in a profile ([`crate::profile_cholesky`]), 1.1-1.5x
-//! faster there than supernodal or dense; small unsymmetric or indefinite ones (up to
-//! [`DENSE_LIMIT`]) by dense LU.
+//! the report cases' meshes and square plates up to 14x14 elements) are factorized in a profile
+//! ([`crate::profile_cholesky`]), 1.2-2.3x faster there than supernodal or dense; small
+//! unsymmetric or indefinite ones (up to [`DENSE_LIMIT`]) by dense LU.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -193,8 +193,9 @@ pub const DENSE_LIMIT: usize = 100;
 
 /// Up to this many unknowns symmetric systems are factorized in a profile
 /// ([`crate::profile_cholesky`]; measured crossover with the supernodal factorization on the
-/// clamped plate between 432 and 660 unknowns, BENCHMARKS.md "Linear solver").
-pub const PROFILE_LIMIT: usize = 500;
+/// clamped square plate at 1632 unknowns, 16x16 elements, where both take the same time;
+/// 0.8x at 1260, BENCHMARKS.md "Linear solver").
+pub const PROFILE_LIMIT: usize = 1500;
 
 /// How the linear systems are factorized.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

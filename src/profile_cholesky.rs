@@ -3,35 +3,48 @@
 //! On the small meshes of co-simulation models the sparse supernodal factorization spends most
 //! of its time in per-supernode overhead: a 4x4 plate (120 unknowns) took about 45 us for some
 //! 8 * 10^4 multiply-adds. Ordered by reverse Cuthill-McKee, a shell's unknowns lie in a narrow
-//! band (about 50 values per column of the factor for a mesh six elements across), and a factor that keeps
-//! each column from the diagonal down to the last row whose band reaches it holds all of its
-//! fill. The columns are stored one after the other, and the factorization is right-looking:
-//! each finished column updates the columns its entries reach by contiguous multiply-adds, with
-//! no symbolic overhead per update.
+//! band (about 50 values per column of the factor for a mesh six elements across), and a factor
+//! that keeps each column from the diagonal down to the last row whose band reaches it holds all
+//! of its fill.
 //!
-//! With `first[i]` the first column of row `i`'s entries (new order), column `j` holds the rows
+//! With `first[i]` the first column of row `i`'s entries (new order), column `j` needs the rows
 //! `j..=last[j]`, `last[j] = max { i : first[i] <= j }`; the fill of `L L^T = P A P^T` stays in
-//! there, and `last` does not decrease, so a column's update reaches only rows the updated
-//! columns hold.
+//! there, and `last` does not decrease. The columns are taken four at a time: block column `K`
+//! (columns `4K..4K + 4`) holds the rows `4K..=last_K`, `last_K` the largest `last` of its
+//! columns, each row as the four values of one vector, so that the factor's storage is the
+//! profile rounded out to blocks of four columns (the order is padded to a multiple of four with
+//! unknowns of their own). The factorization is right-looking by block columns: the 4x4 diagonal
+//! block is factored, the rows below are solved against it, and each later block column the rows
+//! reach is updated by a rank-four product in registers: per row one vector loaded, four
+//! multiply-adds and one vector stored, against four loads and four stores for the same work
+//! column by column.
 
 use crate::math::madd;
 use crate::memory::{try_vec, try_with_capacity, AllocError};
+
+/// One row of a block column: its values in the block's four columns.
+type Row = [f64; 4];
 
 /// The profile factorization of matrices on one pattern: the ordering, the profile and its
 /// values, and where each matrix entry of the lower triangle goes.
 #[derive(Debug)]
 pub struct ProfileCholesky {
-    /// `perm[new] = old`.
+    /// `perm[new] = old`, for the `n` unknowns of the matrix.
     perm: Vec<usize>,
-    /// Each column's last row (new numbering) and where it starts in `l`; `start[n]` is the
-    /// size of the profile.
+    /// Each block column's last row (new numbering, padded unknowns included) and where its rows
+    /// start in `l`; `start[blocks]` is the number of rows stored.
     last: Vec<usize>,
     start: Vec<usize>,
-    /// The factor's columns, one after the other (the diagonal entry first in each).
-    l: Vec<f64>,
-    /// Each lower-triangle matrix entry: its index in the matrix's values and its place in `l`.
-    from: Vec<(usize, usize)>,
-    /// The permuted right-hand side of a solve.
+    /// The factor's block columns, one after the other (the 4x4 diagonal block first in each:
+    /// its entries above the diagonal are scratch, never read).
+    l: Vec<Row>,
+    /// Each lower-triangle matrix entry: its index in the matrix's values and its place in `l`
+    /// (row, column in the block).
+    from: Vec<(usize, usize, usize)>,
+    /// The diagonal places (row in `l`, column in the block) of the padding unknowns, which take
+    /// a unit pivot.
+    pad: Vec<(usize, usize)>,
+    /// The permuted (and padded) right-hand side of a solve.
     y: Vec<f64>,
 }
 
@@ -58,61 +71,75 @@ impl ProfileCholesky {
                 first[i] = first[i].min(j);
             }
         }
-        let mut last: Vec<usize> = try_vec(n, 0, "profile")?;
+        // padded to whole blocks of four (a padding unknown's column is its diagonal only)
+        let blocks = n.div_ceil(4);
+        let mut last_col: Vec<usize> = try_vec(4 * blocks, 0, "profile")?;
         for (i, &f) in first.iter().enumerate() {
-            last[f] = last[f].max(i);
+            last_col[f] = last_col[f].max(i);
         }
-        // (first[j] <= j, so last[j] >= j already)
-        for j in 1..n {
-            last[j] = last[j].max(last[j - 1]);
+        // (first[j] <= j, so last_col[j] >= j already)
+        for j in 1..4 * blocks {
+            last_col[j] = last_col[j].max(last_col[j - 1]).max(j);
         }
-        let mut start = try_vec(n + 1, 0, "profile")?;
-        for j in 0..n {
-            start[j + 1] = start[j] + (last[j] - j + 1);
+        let mut last = try_vec(blocks, 0, "profile")?;
+        let mut start = try_vec(blocks + 1, 0, "profile")?;
+        for k in 0..blocks {
+            // (last_col does not decrease: the block's last column reaches farthest)
+            last[k] = last_col[4 * k + 3];
+            start[k + 1] = start[k] + (last[k] - 4 * k + 1);
         }
+        let place = |i: usize, j: usize| (start[j / 4] + i - 4 * (j / 4), j % 4);
         let mut from = try_with_capacity(row_idx.len() / 2 + n, "profile map")?;
         for (j, &old) in perm.iter().enumerate() {
             for k in col_ptr[old]..col_ptr[old + 1] {
                 let i = inverse[row_idx[k]];
                 if i >= j {
-                    from.push((k, start[j] + i - j));
+                    let (row, c) = place(i, j);
+                    from.push((k, row, c));
                 }
             }
         }
+        let mut pad = try_with_capacity(4 * blocks - n, "profile")?;
+        pad.extend((n..4 * blocks).map(|j| place(j, j)));
         Ok(ProfileCholesky {
-            l: try_vec(start[n], 0.0, "profile factor")?,
-            y: try_vec(n, 0.0, "profile solve")?,
+            l: try_vec(start[blocks], [0.0; 4], "profile factor")?,
+            y: try_vec(4 * blocks, 0.0, "profile solve")?,
             perm,
             last,
             start,
             from,
+            pad,
         })
     }
 
     /// The number of values the factor holds.
     pub fn len_values(&self) -> usize {
-        self.l.len()
+        4 * self.l.len()
     }
 
     /// The bytes of the ordering, the profile and the map of the matrix's entries.
     pub fn index_bytes(&self) -> u64 {
-        (8 * (self.perm.len() + self.last.len() + self.start.len() + self.y.len()) + 16 * self.from.len()) as u64
+        let words = self.perm.len() + self.last.len() + self.start.len() + self.y.len() + 2 * self.pad.len();
+        (8 * words + 24 * self.from.len()) as u64
     }
 
     /// Factorizes the symmetric matrix with values `vals` on the pattern (only the lower
     /// triangle is read); false when it is not positive definite (a pivot that is not
     /// positive and finite).
     pub fn factorize(&mut self, vals: &[f64]) -> bool {
-        self.l.fill(0.0);
-        for &(k, p) in &self.from {
-            self.l[p] = vals[k];
+        self.l.fill([0.0; 4]);
+        for &(k, row, c) in &self.from {
+            self.l[row][c] = vals[k];
+        }
+        for &(row, c) in &self.pad {
+            self.l[row][c] = 1.0;
         }
         #[cfg(target_arch = "x86_64")]
         if has_fma() {
             // SAFETY: the CPU supports the features the function is compiled for.
-            return unsafe { factor_columns_fma(&mut self.l, &self.last, &self.start) };
+            return unsafe { factor_blocks_fma(&mut self.l, &self.last, &self.start) };
         }
-        factor_columns::<false>(&mut self.l, &self.last, &self.start)
+        factor_blocks::<false>(&mut self.l, &self.last, &self.start)
     }
 
     /// Solves `A x = rhs` in place with the last successful factorization.
@@ -121,6 +148,8 @@ impl ProfileCholesky {
         for (yi, &old) in y.iter_mut().zip(&self.perm) {
             *yi = rhs[old];
         }
+        // (the padding unknowns' right-hand side is zero, and so their solution)
+        y[self.perm.len()..].fill(0.0);
         #[cfg(target_arch = "x86_64")]
         let fma = has_fma();
         #[cfg(not(target_arch = "x86_64"))]
@@ -148,84 +177,134 @@ fn has_fma() -> bool {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn factor_columns_fma(l: &mut [f64], last: &[usize], start: &[usize]) -> bool {
-    factor_columns::<true>(l, last, start)
+unsafe fn factor_blocks_fma(l: &mut [Row], last: &[usize], start: &[usize]) -> bool {
+    factor_blocks::<true>(l, last, start)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn substitute_fma(l: &[f64], last: &[usize], start: &[usize], y: &mut [f64]) {
+unsafe fn substitute_fma(l: &[Row], last: &[usize], start: &[usize], y: &mut [f64]) {
     substitute::<true>(l, last, start, y)
 }
 
-/// The factorization in place, column after column, each finished column updating the ones
-/// its rows reach (`F`: fused multiply-adds).
+/// The factorization in place, block column after block column, each finished block column
+/// updating the later ones its rows reach (`F`: fused multiply-adds).
 #[inline(always)]
-fn factor_columns<const F: bool>(l: &mut [f64], last: &[usize], start: &[usize]) -> bool {
+fn factor_blocks<const F: bool>(l: &mut [Row], last: &[usize], start: &[usize]) -> bool {
     for k in 0..last.len() {
-        let (col, rest) = l[start[k]..].split_at_mut(start[k + 1] - start[k]);
-        let d = col[0];
-        if !(d > 0.0 && d.is_finite()) {
+        let (head, rest) = l.split_at_mut(start[k + 1]);
+        let panel = &mut head[start[k]..];
+        let Some(inv) = factor_diagonal::<F>(panel) else {
             return false;
+        };
+        let (diagonal, below) = panel.split_at_mut(4);
+        for row in below.iter_mut() {
+            solve_row::<F>(row, diagonal, &inv);
         }
-        let d = d.sqrt();
-        col[0] = d;
-        let below = &mut col[1..];
-        let inv = 1.0 / d;
-        for v in below.iter_mut() {
-            *v *= inv;
-        }
-        // column j = k + 1 + a takes -L_jk times the rows j..=last[k] of column k
-        for a in 0..below.len() {
-            let j = k + 1 + a;
-            let ljk = below[a];
-            if ljk == 0.0 {
-                continue;
+        // block column j takes -L_K(rows of j..) L_K(rows of j)^T: row r of its rows takes
+        // sum_p L_K[r][p] b[p], with b[p][c] = -L_K[4j + c][p] (zero for a row 4j + c past
+        // the block column's last)
+        let base = 4 * k;
+        for j in k + 1..last.len() {
+            if 4 * j > last[k] {
+                break;
             }
-            let cj = &mut rest[start[j] - start[k + 1]..];
-            for (t, &s) in cj[..below.len() - a].iter_mut().zip(&below[a..]) {
-                *t = madd::<F>(-ljk, s, *t);
+            let own = &panel[4 * j - base..=last[k] - base];
+            let b: [Row; 4] = std::array::from_fn(|p| std::array::from_fn(|c| own.get(c).map_or(0.0, |r| -r[p])));
+            let target = &mut rest[start[j] - start[k + 1]..];
+            for (t, s) in target.iter_mut().zip(own) {
+                let mut acc = *t;
+                for p in 0..4 {
+                    for c in 0..4 {
+                        acc[c] = madd::<F>(s[p], b[p][c], acc[c]);
+                    }
+                }
+                *t = acc;
             }
         }
     }
     true
 }
 
-/// `y = L^-T L^-1 y` (forward by columns, backward by dot products of the columns).
+/// The 4x4 diagonal block at the top of a block column factored in place (its lower triangle
+/// read and written); the reciprocals of its pivots, or None when a pivot is not positive and
+/// finite.
 #[inline(always)]
-fn substitute<const F: bool>(l: &[f64], last: &[usize], start: &[usize], y: &mut [f64]) {
-    let n = last.len();
-    for k in 0..n {
-        let col = &l[start[k]..start[k + 1]];
-        let yk = y[k] / col[0];
-        y[k] = yk;
-        for (t, &s) in y[k + 1..=last[k]].iter_mut().zip(&col[1..]) {
-            *t = madd::<F>(-s, yk, *t);
+fn factor_diagonal<const F: bool>(a: &mut [Row]) -> Option<Row> {
+    let mut inv = [0.0; 4];
+    for c in 0..4 {
+        let mut d = a[c][c];
+        for p in 0..c {
+            d = madd::<F>(-a[c][p], a[c][p], d);
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        let d = d.sqrt();
+        a[c][c] = d;
+        inv[c] = 1.0 / d;
+        for r in c + 1..4 {
+            let mut v = a[r][c];
+            for p in 0..c {
+                v = madd::<F>(-a[r][p], a[c][p], v);
+            }
+            a[r][c] = v * inv[c];
         }
     }
-    for k in (0..n).rev() {
-        let col = &l[start[k]..start[k + 1]];
-        let s = dot::<F>(&col[1..], &y[k + 1..=last[k]]);
-        y[k] = (y[k] - s) / col[0];
+    Some(inv)
+}
+
+/// A row below the diagonal block solved against it: `x L_KK^T = a`.
+#[inline(always)]
+fn solve_row<const F: bool>(x: &mut Row, diagonal: &[Row], inv: &Row) {
+    for c in 0..4 {
+        let mut v = x[c];
+        for p in 0..c {
+            v = madd::<F>(-x[p], diagonal[c][p], v);
+        }
+        x[c] = v * inv[c];
     }
 }
 
-/// `a . b` in eight independent lanes (two vectors of four), so that it runs in vectors.
+/// `y = L^-T L^-1 y` (forward and backward by block columns).
 #[inline(always)]
-fn dot<const F: bool>(a: &[f64], b: &[f64]) -> f64 {
-    let (ac, ar) = a.as_chunks::<8>();
-    let (bc, br) = b.as_chunks::<8>();
-    let mut acc = [0.0; 8];
-    for (x, y) in ac.iter().zip(bc) {
-        for m in 0..8 {
-            acc[m] = madd::<F>(x[m], y[m], acc[m]);
+fn substitute<const F: bool>(l: &[Row], last: &[usize], start: &[usize], y: &mut [f64]) {
+    let blocks = last.len();
+    for k in 0..blocks {
+        let panel = &l[start[k]..start[k + 1]];
+        let (head, tail) = y[4 * k..=last[k]].split_at_mut(4);
+        for c in 0..4 {
+            let mut v = head[c];
+            for p in 0..c {
+                v = madd::<F>(-panel[c][p], head[p], v);
+            }
+            head[c] = v / panel[c][c];
+        }
+        for (t, row) in tail.iter_mut().zip(&panel[4..]) {
+            let mut v = *t;
+            for c in 0..4 {
+                v = madd::<F>(-row[c], head[c], v);
+            }
+            *t = v;
         }
     }
-    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-    for (x, y) in ar.iter().zip(br) {
-        s = madd::<F>(*x, *y, s);
+    for k in (0..blocks).rev() {
+        let panel = &l[start[k]..start[k + 1]];
+        let (head, tail) = y[4 * k..=last[k]].split_at_mut(4);
+        let mut acc: Row = [head[0], head[1], head[2], head[3]];
+        for (&t, row) in tail.iter().zip(&panel[4..]) {
+            for c in 0..4 {
+                acc[c] = madd::<F>(-row[c], t, acc[c]);
+            }
+        }
+        for c in (0..4).rev() {
+            let mut v = acc[c];
+            for p in c + 1..4 {
+                v = madd::<F>(-panel[p][c], head[p], v);
+            }
+            head[c] = v / panel[c][c];
+        }
     }
-    s
 }
 
 /// The reverse Cuthill-McKee ordering of the pattern's graph (`perm[new] = old`): each
@@ -427,7 +506,7 @@ mod tests {
 
     /// On a grid's pattern with a third of its off-diagonal entries stored on one side only,
     /// the ordering is a permutation and every stored entry that falls in the lower triangle
-    /// lies inside its column's part of the profile.
+    /// lies inside its column's part of the profile (its block column's rows).
     #[test]
     fn the_profile_holds_every_entry_of_a_pattern_that_is_not_symmetric() {
         let (n, cp, ri, _) = grid(5, 2);
@@ -447,7 +526,8 @@ mod tests {
             for &r in &ri2[cp2[j]..cp2[j + 1]] {
                 let (a, b) = (inverse[r], inverse[j]);
                 if a >= b {
-                    assert!(a <= p.last[b], "entry ({a}, {b}) outside column {b} (last row {})", p.last[b]);
+                    let last = p.last[b / 4];
+                    assert!(a <= last, "entry ({a}, {b}) outside column {b} (last row of its block {last})");
                 }
             }
         }
