@@ -2,7 +2,8 @@
 //! the numeric factorization per matrix update into reused buffers. Symmetric matrices use
 //! Cholesky (LLT); symmetric ones that turn out indefinite use LU with partial pivoting.
 //! Unsymmetric matrices (damping, follower loads) are solved by GMRES preconditioned by the
-//! Cholesky factorization of their symmetric part ([`Unsymmetric::Krylov`], the default: faer's
+//! Cholesky factorization of their symmetric part, by the method symmetric matrices of that size
+//! use (profile or supernodal) ([`Unsymmetric::Krylov`], the default: faer's
 //! sparse LU bounds its fill by that of `A^T A` and costs about ten times the Cholesky
 //! factorization on a shell's pattern), or by LU ([`Unsymmetric::Lu`]); GMRES falls back to LU
 //! when the symmetric part is indefinite or it does not converge.
@@ -166,8 +167,15 @@ struct KrylovOp<'a> {
     col_ptr: &'a [usize],
     row_idx: &'a [usize],
     vals: &'a [f64],
-    llt: LltRef<'a, usize, f64>,
-    mem: &'a mut MemBuffer,
+    pre: Preconditioner<'a>,
+}
+
+/// The Cholesky factor of the symmetric part, as the solver's method keeps it.
+enum Preconditioner<'a> {
+    /// faer's sparse factor and its solve workspace.
+    Sparse(LltRef<'a, usize, f64>, &'a mut MemBuffer),
+    /// The profile factor (small systems, [`Method::Profile`]).
+    Profile(&'a mut ProfileCholesky),
 }
 
 impl Operator for KrylovOp<'_> {
@@ -181,9 +189,14 @@ impl Operator for KrylovOp<'_> {
     }
 
     fn precondition(&mut self, v: &mut [f64]) {
-        let n = v.len();
-        let mat = MatMut::from_column_major_slice_mut(v, n, 1);
-        self.llt.solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(self.mem));
+        match &mut self.pre {
+            Preconditioner::Sparse(llt, mem) => {
+                let n = v.len();
+                let mat = MatMut::from_column_major_slice_mut(v, n, 1);
+                llt.solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(mem));
+            }
+            Preconditioner::Profile(p) => p.solve(v),
+        }
     }
 }
 
@@ -808,7 +821,9 @@ impl LinearSolver {
                 Err(e) => return Err(e),
             }
         }
-        self.cholesky_buffers()?;
+        if self.method != Method::Profile {
+            self.cholesky_buffers()?;
+        }
         let k = self.krylov.as_mut().expect("created above");
         k.a_vals.copy_from_slice(vals);
         for (i, s) in k.sym_vals.iter_mut().enumerate() {
@@ -816,8 +831,13 @@ impl LinearSolver {
         }
         // the factorization borrows the solver: the Krylov data are set aside meanwhile
         let k = self.krylov.take().expect("created above");
-        let ok = self.llt_numeric(&k.sym_vals);
+        let ok = if self.method == Method::Profile {
+            self.profile().map(|p| p.factorize(&k.sym_vals))
+        } else {
+            Ok(self.llt_numeric(&k.sym_vals))
+        };
         self.krylov = Some(k);
+        let ok = ok?;
         Ok(self.record_llt(ok, Factored::Krylov))
     }
 
@@ -933,13 +953,14 @@ impl LinearSolver {
     fn solve_krylov(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
         let k = self.krylov.as_mut().expect("kept by factorize_krylov");
         k.b.copy_from_slice(rhs);
-        let mut op = KrylovOp {
-            col_ptr: self.pattern.col_ptr(),
-            row_idx: self.pattern.row_idx(),
-            vals: &k.a_vals,
-            llt: LltRef::new(self.chol.as_ref().expect("analysed"), &self.l_vals),
-            mem: &mut self.mem,
+        let pre = match self.profile.as_deref_mut() {
+            Some(p) if self.method == Method::Profile => Preconditioner::Profile(p),
+            _ => {
+                Preconditioner::Sparse(LltRef::new(self.chol.as_ref().expect("analysed"), &self.l_vals), &mut self.mem)
+            }
         };
+        let mut op =
+            KrylovOp { col_ptr: self.pattern.col_ptr(), row_idx: self.pattern.row_idx(), vals: &k.a_vals, pre };
         rhs.fill(0.0);
         let tol = KRYLOV_TOLERANCE * k.b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let out = k.work.solve(&mut op, &k.b, rhs, (tol, KRYLOV_MAX_ITERATIONS));
