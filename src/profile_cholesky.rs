@@ -38,12 +38,11 @@ pub struct ProfileCholesky {
     /// The factor's block columns, one after the other (the 4x4 diagonal block first in each:
     /// its entries above the diagonal are scratch, never read).
     l: Vec<Row>,
-    /// Each lower-triangle matrix entry: its index in the matrix's values and its place in `l`
-    /// (row, column in the block).
-    from: Vec<(usize, usize, usize)>,
-    /// The diagonal places (row in `l`, column in the block) of the padding unknowns, which take
-    /// a unit pivot.
-    pad: Vec<(usize, usize)>,
+    /// Each lower-triangle matrix entry: its index in the matrix's values and its place in the
+    /// values of `l` (`4 * row + column in the block`).
+    from: Vec<(usize, usize)>,
+    /// The places of the padding unknowns' diagonal entries, which take a unit pivot.
+    pad: Vec<usize>,
     /// The permuted (and padded) right-hand side of a solve.
     y: Vec<f64>,
 }
@@ -88,14 +87,13 @@ impl ProfileCholesky {
             last[k] = last_col[4 * k + 3];
             start[k + 1] = start[k] + (last[k] - 4 * k + 1);
         }
-        let place = |i: usize, j: usize| (start[j / 4] + i - 4 * (j / 4), j % 4);
+        let place = |i: usize, j: usize| 4 * (start[j / 4] + i - 4 * (j / 4)) + j % 4;
         let mut from = try_with_capacity(row_idx.len() / 2 + n, "profile map")?;
         for (j, &old) in perm.iter().enumerate() {
             for k in col_ptr[old]..col_ptr[old + 1] {
                 let i = inverse[row_idx[k]];
                 if i >= j {
-                    let (row, c) = place(i, j);
-                    from.push((k, row, c));
+                    from.push((k, place(i, j)));
                 }
             }
         }
@@ -119,8 +117,8 @@ impl ProfileCholesky {
 
     /// The bytes of the ordering, the profile and the map of the matrix's entries.
     pub fn index_bytes(&self) -> u64 {
-        let words = self.perm.len() + self.last.len() + self.start.len() + self.y.len() + 2 * self.pad.len();
-        (8 * words + 24 * self.from.len()) as u64
+        let words = self.perm.len() + self.last.len() + self.start.len() + self.y.len() + self.pad.len();
+        (8 * words + 16 * self.from.len()) as u64
     }
 
     /// Factorizes the symmetric matrix with values `vals` on the pattern (only the lower
@@ -128,11 +126,12 @@ impl ProfileCholesky {
     /// positive and finite).
     pub fn factorize(&mut self, vals: &[f64]) -> bool {
         self.l.fill([0.0; 4]);
-        for &(k, row, c) in &self.from {
-            self.l[row][c] = vals[k];
+        let l = self.l.as_flattened_mut();
+        for &(k, p) in &self.from {
+            l[p] = vals[k];
         }
-        for &(row, c) in &self.pad {
-            self.l[row][c] = 1.0;
+        for &p in &self.pad {
+            l[p] = 1.0;
         }
         #[cfg(target_arch = "x86_64")]
         if has_fma() {
