@@ -76,7 +76,8 @@ impl ProfileCholesky {
         for (i, &f) in first.iter().enumerate() {
             last_col[f] = last_col[f].max(i);
         }
-        // (first[j] <= j, so last_col[j] >= j already)
+        // (first[j] <= j gives last_col[j] >= j for the matrix's columns; a padding column
+        // reaches its own row only)
         for j in 1..4 * blocks {
             last_col[j] = last_col[j].max(last_col[j - 1]).max(j);
         }
