@@ -68,6 +68,7 @@ impl ThreadBuffers {
     fn new(max_points: usize, want_energy: bool) -> Self {
         let mut ws = Workspace::new(max_points);
         ws.want_energy = want_energy;
+        ws.upper_only = true;
         ThreadBuffers { ws, out: Box::default() }
     }
 }
@@ -274,15 +275,18 @@ impl ElementJob<'_> {
                 f.add(g[a], out.f[a]);
             }
             if want_h {
-                condense(&mut out.h, self.elem_links.of(e));
+                let links = self.elem_links.of(e);
+                if !links.is_empty() {
+                    out.fill_lower();
+                    condense(&mut out.h, links);
+                }
                 let map = &self.scatter[e * 576..(e + 1) * 576];
                 for a in 0..24 {
-                    let row = &out.h[a];
                     let m = &map[a * 24..a * 24 + 24];
                     for b in 0..24 {
                         let k = m[b];
                         if k != SKIP {
-                            vals.add(k as usize, row[b]);
+                            vals.add(k as usize, out.tangent(a, b));
                         }
                     }
                 }
@@ -531,6 +535,8 @@ impl Assembly {
         let max_pts = model.elements.iter().map(|e| e.points.len()).max().unwrap_or(0);
         let mut ws = Workspace::new(max_pts);
         ws.want_energy = model.outputs.iter().any(|o| o.quantity == Quantity::StrainEnergy);
+        // the scatter below reads a symmetric tangent's upper triangle
+        ws.upper_only = true;
         let vals = try_vec(row_idx.len(), 0.0, "matrix values")?;
         Ok(Assembly {
             n,
@@ -645,7 +651,7 @@ impl Assembly {
             evaluate(&model.elements[e], &req, &mut self.ws, &mut eas[e * nl..(e + 1) * nl], &mut self.out)
                 .map_err(|error| AssemblyError::Element { element: e, error })?;
             for a in 0..24 {
-                out[g[a]] += (0..24).map(|b| self.out.h[a][b] * u[g[b]]).sum::<f64>();
+                out[g[a]] += (0..24).map(|b| self.out.tangent(a, b) * u[g[b]]).sum::<f64>();
             }
         }
         for s in &model.springs {

@@ -51,6 +51,10 @@ pub struct Workspace {
     rows_bar: AnsRows,
     /// Compute the strain energy (only when an output needs it).
     pub want_energy: bool,
+    /// The caller reads a symmetric tangent from its upper triangle only
+    /// ([`ElementOutput::tangent`]), so the kernel need not copy it onto the lower one (the
+    /// assembly; `false` by default).
+    pub upper_only: bool,
 }
 
 /// What the first pass over a layer's points leaves for the second, per point.
@@ -108,15 +112,17 @@ impl Workspace {
             rows_q: AnsRows::default(),
             rows_bar: AnsRows::default(),
             want_energy: true,
+            upper_only: false,
         }
     }
 
     /// Grows the scratch for an element of `points` points and `rows` rows of X and Y.
     fn fit(&mut self, points: usize, rows: usize) {
         if self.points.eps.len() < points || self.rows.xs.len() < rows {
-            let want_energy = self.want_energy;
+            let (want_energy, upper_only) = (self.want_energy, self.upper_only);
             *self = Workspace::new(points);
             self.want_energy = want_energy;
+            self.upper_only = upper_only;
         }
     }
 }
@@ -126,15 +132,40 @@ impl Workspace {
 pub struct ElementOutput {
     /// Internal generalized force (N, N m for gradient coordinates), ordered as the element vector.
     pub f: [f64; 24],
-    /// `ck * df/dq + cd * df/dqdot` when requested.
+    /// `ck * df/dq + cd * df/dqdot` when requested (read through [`ElementOutput::tangent`]
+    /// when `upper`).
     pub h: [[f64; 24]; 24],
+    /// Whether `h` is a symmetric tangent of which only the upper triangle is meant to be read
+    /// (asked for by [`Workspace::upper_only`]): it is not mirrored, so entries below the
+    /// diagonal may hold anything.
+    pub upper: bool,
     /// Elastic strain energy (J).
     pub energy: f64,
 }
 
 impl Default for ElementOutput {
     fn default() -> Self {
-        ElementOutput { f: [0.0; 24], h: [[0.0; 24]; 24], energy: 0.0 }
+        ElementOutput { f: [0.0; 24], h: [[0.0; 24]; 24], upper: false, energy: 0.0 }
+    }
+}
+
+impl ElementOutput {
+    /// Entry `(a, b)` of the tangent, read from the upper triangle when only that is set.
+    #[inline]
+    pub fn tangent(&self, a: usize, b: usize) -> f64 {
+        if self.upper && b < a {
+            self.h[b][a]
+        } else {
+            self.h[a][b]
+        }
+    }
+
+    /// Sets the lower triangle of an upper-only tangent, so that all of `h` holds it.
+    pub fn fill_lower(&mut self) {
+        if self.upper {
+            mirror_upper(&mut self.h);
+            self.upper = false;
+        }
     }
 }
 
@@ -930,7 +961,9 @@ fn evaluate_with<const F: bool, const W: usize, const H: bool, const P: bool>(
         ansf.add_force(&mut out.f, rq);
     }
     if H {
-        pass.finish_tangent::<F, W>(&ws.rows, row, &mut geo, &mut out.h);
+        let upper = pass.sym && ws.upper_only;
+        pass.finish_tangent::<F, W>(&ws.rows, row, &mut geo, (&mut out.h, upper));
+        out.upper = upper;
     }
     if !out.f.iter().all(|v| v.is_finite()) || !out.energy.is_finite() {
         return Err(KernelError::NonFinite);
@@ -1304,14 +1337,14 @@ impl<'a> Pass<'a> {
     }
 
     /// `h = X^T Y` over the rows `..end` (upper chunks when symmetric; the ANS thickness rows
-    /// added apart), plus the geometric stiffness, mirrored when symmetric.
+    /// added apart), plus the geometric stiffness, mirrored when symmetric unless `upper`.
     #[inline(always)]
     fn finish_tangent<const F: bool, const W: usize>(
         &self,
         rows: &TangentRows,
         end: usize,
         geo: &mut Geometric,
-        h: &mut [[f64; 24]; 24],
+        (h, upper): (&mut [[f64; 24]; 24], bool),
     ) {
         let g0 = if self.ans { 4 } else { 0 };
         let (x, y) = (&rows.xs[g0..end], &rows.ys[g0..end]);
@@ -1324,7 +1357,7 @@ impl<'a> Pass<'a> {
             rq.add_thickness_rows::<F>(h, &rows.ys[..4], self.sym);
         }
         geo.finish(h, self.er, self.ans, self.sym);
-        if self.sym {
+        if self.sym && !upper {
             // exactly symmetric: the upper triangle is the one computed in full
             mirror_upper(h);
         }

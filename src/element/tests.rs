@@ -387,6 +387,47 @@ fn tangent_does_not_depend_on_what_the_output_held() {
     }
 }
 
+/// With `Workspace::upper_only` a symmetric tangent is returned as its upper triangle (it is not
+/// mirrored: what the output held stays below the diagonal, out of the product's tiles) and `ElementOutput::tangent` reads the
+/// full matrix from it, bit for bit the mirrored one, in every kernel copy; the damped exact
+/// tangent is not symmetric and comes in full either way.
+#[test]
+fn upper_only_tangent_reads_as_the_full_one() {
+    use super::kernel::evaluate_impl;
+    let q0 = curved_element();
+    let (q, qd) = (deformed(&q0), velocity());
+    for (damping, ans) in [(0.0, true), (0.05, true), (0.0, false)] {
+        let remedies = Remedies { ans, eas: true };
+        let er = ElementRef::new(&q0, &two_layer_section(damping), Quadrature::default(), remedies).unwrap();
+        for symmetric in [false, true] {
+            let req = EvalRequest { q: &q, qd: &qd, ck: 1.0, cd: 0.3, want_tangent: true, symmetric, next: None };
+            let expect_upper = symmetric || damping == 0.0;
+            for copy in [evaluate_impl::<false, 4> as KernelCopy, evaluate_impl::<true, 4>, evaluate_impl::<true, 8>] {
+                let run = |upper_only: bool| {
+                    let (mut ws, mut alpha) = (Workspace::new(er.points.len()), vec![[0.0; 5]; er.layers]);
+                    ws.upper_only = upper_only;
+                    let mut out = ElementOutput { h: [[f64::NAN; 24]; 24], ..Default::default() };
+                    copy(&er, &req, &mut ws, &mut alpha, &mut out).unwrap();
+                    out
+                };
+                let (full, mut upper) = (run(false), run(true));
+                assert!(!full.upper);
+                assert_eq!(upper.upper, expect_upper, "damping {damping}, symmetric {symmetric}");
+                for a in 0..24 {
+                    for b in 0..24 {
+                        assert_eq!(upper.tangent(a, b).to_bits(), full.h[a][b].to_bits(), "entry ({a}, {b})");
+                    }
+                }
+                // not mirrored: the corner far below the diagonal keeps what the output held
+                assert_eq!(upper.h[23][0].is_nan(), expect_upper);
+                upper.fill_lower();
+                assert!(!upper.upper);
+                assert!(upper.h.iter().flatten().zip(full.h.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits()));
+            }
+        }
+    }
+}
+
 // The factored material tangent (`factors`): an algebraic identity on random rows.
 
 use super::factors::ans_map;

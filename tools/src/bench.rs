@@ -70,6 +70,8 @@ pub fn kernel_timing(layers: usize, damping: f64, calls: usize, repeats: usize) 
     let mut ws = Workspace::new(er.points.len());
     // as in a run: the strain energy only when an output asks for it
     ws.want_energy = false;
+    // as the assembly asks: a symmetric tangent's upper triangle, which its scatter reads
+    ws.upper_only = true;
     let mut alpha = vec![[0.0; 5]; layers];
     let mut out = Box::<ElementOutput>::default();
     let mut run = |want_h: bool, symmetric: bool| {
