@@ -388,9 +388,9 @@ fn tangent_does_not_depend_on_what_the_output_held() {
 }
 
 /// With `Workspace::upper_only` a symmetric tangent is returned as its upper triangle (it is not
-/// mirrored: what the output held stays below the diagonal, out of the product's tiles) and `ElementOutput::tangent` reads the
-/// full matrix from it, bit for bit the mirrored one, in every kernel copy; the damped exact
-/// tangent is not symmetric and comes in full either way.
+/// mirrored: below the diagonal and outside the product's tiles the output keeps what it held),
+/// and `ElementOutput::tangent` reads the full matrix from it, bit for bit the mirrored one, in
+/// every kernel copy; the damped exact tangent is not symmetric and comes in full either way.
 #[test]
 fn upper_only_tangent_reads_as_the_full_one() {
     use super::kernel::evaluate_impl;
