@@ -52,8 +52,8 @@ pub struct Workspace {
     /// Compute the strain energy (only when an output needs it).
     pub want_energy: bool,
     /// The caller reads a symmetric tangent from its upper triangle only
-    /// ([`ElementOutput::tangent`]), so the kernel need not copy it onto the lower one (the
-    /// assembly; `false` by default).
+    /// ([`ElementOutput::tangent`]), so the kernel need not copy it onto the lower one. The
+    /// assembly sets it; `false` by default.
     pub upper_only: bool,
 }
 
@@ -469,7 +469,8 @@ fn gemm_tile<const F: bool, const R: usize, const C: usize>(
 /// widths `W` with AVX2 (8 accumulators, so none spill from the 16 registers) and three with
 /// AVX-512 (12 of 32). Every entry is stored, so `h` needs no zeroing first. `UPPER`: only the
 /// `W`-column chunks that hold entries on or above the diagonal (a symmetric result; the
-/// entries below them are left as they were, for `mirror_upper` to set once per element).
+/// entries below them are left as they were, for `mirror_upper` to set once per element or for
+/// a caller that reads the upper triangle only).
 #[inline(always)]
 fn store_xt_y<const F: bool, const W: usize, const UPPER: bool>(
     h: &mut [[f64; 24]; 24],
