@@ -25,6 +25,9 @@
 //!   added apart.
 //! - Undamped, or with the symmetric tangent, the result is symmetric: only the vector-width
 //!   column chunks on and above the diagonal are accumulated, and mirrored once per element.
+//!   With ANS it is also a Gram form there: `Y = fsym X` on the points' rows and `-fsym X` on
+//!   the EAS rows, so those rows of Y are not stored, and the product takes `fsym (Z^T Z -
+//!   G1^T G1)` from X alone, scaled once per entry ([`store_gram_upper`]).
 //! - The ANS rows of B at every point combine 8 per-element vectors (4 corner thickness vectors,
 //!   4 shear-sampling rows); they are built once per element (`AnsRows`) and each point only
 //!   weighs them by its in-plane position, once per position. Each extra ply therefore costs
@@ -179,17 +182,29 @@ pub enum KernelError {
 /// The ANS rows of the B-matrix of a nodal field `x`, as the per-element vectors every point
 /// combines: row 3 (thickness) is `sum_k S_k t_k` placed at the gradient block `2k+1`, row 4
 /// (`gamma_xz`) is `aw0 e_0 + aw1 e_1`, row 5 (`gamma_yz`) `aw2 e_2 + aw3 e_3`. Kept in the
-/// workspace and overwritten per element (not moved about by value: 1.5 KB per field).
+/// workspace and overwritten per element (not moved about by value: 1 KB per field).
 #[derive(Clone, Debug, Default)]
 struct AnsRows {
-    /// d(corner thickness strain)/dx as full rows of 24 columns: row k holds `t_k = c^2/4
-    /// x_{2k+1}` at the columns of block 2k+1 and zeros elsewhere, so that the products take
-    /// whole rows in vectors. Only the nonzero entries are written per element: the zeros stay
-    /// from the workspace's construction.
-    td: [[f64; 24]; 4],
+    /// d(corner thickness strain k)/dx, `t_k = c^2/4 x_{2k+1}` at the columns of block 2k+1, for
+    /// the four corners in one row of 24 columns (their columns do not overlap; the even blocks
+    /// hold zeros from the workspace's construction). Every vector chunk of four columns
+    /// belongs to one corner ([`CHUNK_CORNER`]), so that a combination `sum_k a_k t_k` is one
+    /// vector product per chunk.
+    t: [f64; 24],
     /// d(r_m . r_zeta)/dx at sampling point p (m = xi for p = 0, 1, eta for p = 2, 3), all
     /// 24 columns.
     e: [[f64; 24]; 4],
+}
+
+/// The corner whose thickness row has nonzero entries in columns `4c..4c + 4` of chunk `c`
+/// (blocks 1, 3, 5 and 7 are columns 3-5, 9-11, 15-17 and 21-23).
+const CHUNK_CORNER: [usize; 6] = [0, 0, 1, 2, 2, 3];
+
+/// `sum_k a[k] t_k` on the combined thickness row `t` of [`AnsRows`] (exact: one product per
+/// entry, the other corners' terms are zeros).
+#[inline(always)]
+fn corner_combination(a: &[f64; 4], t: &[f64; 24]) -> [f64; 24] {
+    array_of(|col| a[CHUNK_CORNER[col / 4]] * t[col])
 }
 
 impl AnsRows {
@@ -198,7 +213,7 @@ impl AnsRows {
     fn set(&mut self, x: &[V3; 8], fx: &Frames, er: &ElementRef) {
         let c2 = 0.25 * er.thickness * er.thickness;
         for k in 0..4 {
-            self.td[k][6 * k + 3..6 * k + 6].copy_from_slice(&scale(&x[2 * k + 1], c2));
+            self.t[6 * k + 3..6 * k + 6].copy_from_slice(&scale(&x[2 * k + 1], c2));
         }
         // (on the mid-surface r_xi, r_eta take only the positions, r_zeta only the gradients)
         for (p, ep) in self.e.iter_mut().enumerate() {
@@ -227,7 +242,7 @@ impl AnsRows {
         for k in 0..4 {
             for d in 0..3 {
                 let i = 6 * k + 3 + d;
-                let c = self.td[k][i];
+                let c = self.t[i];
                 for j in if upper { i } else { 0 }..24 {
                     h[i][j] = madd::<F>(c, y[k][j], h[i][j]);
                 }
@@ -235,34 +250,33 @@ impl AnsRows {
         }
     }
 
-    /// `y[..8] = f d A` for the 8x8 `d`, on whole rows (the thickness rows as `td`: vector
-    /// arithmetic only, no scalar updates of the stored rows).
+    /// `y[..8] = f d A` for the 8x8 `d`, on whole rows (the thickness rows' part as one
+    /// product per entry: [`corner_combination`]).
     #[inline(always)]
     fn d_times<const F: bool>(&self, d: &[[f64; 8]; 8], f: f64, y: &mut [[f64; 24]]) {
-        let (e, td) = (&self.e, &self.td);
+        let e = &self.e;
         for (k, yk) in y[..8].iter_mut().enumerate() {
             let dk: [f64; 8] = array_of(|m| f * d[k][m]);
+            let a = corner_combination(&[dk[0], dk[1], dk[2], dk[3]], &self.t);
             for col in 0..24 {
-                let a = madd::<F>(
-                    dk[3],
-                    td[3][col],
-                    madd::<F>(dk[2], td[2][col], madd::<F>(dk[1], td[1][col], dk[0] * td[0][col])),
-                );
                 let b = madd::<F>(
                     dk[7],
                     e[3][col],
                     madd::<F>(dk[6], e[2][col], madd::<F>(dk[5], e[1][col], dk[4] * e[0][col])),
                 );
-                yk[col] = a + b;
+                yk[col] = a[col] + b;
             }
         }
     }
 
-    /// The eight rows of `A` in order (thickness rows 0..4, shear-sampling rows 4..8), as two
-    /// segments of whole rows.
+    /// The thickness rows' EAS weights `w[..4]` times those rows, and the shear-sampling rows
+    /// with their weights `w[4..]` as a segment of whole rows (see [`weighted_rows`]).
     #[inline(always)]
-    fn rows(&self) -> [Rows<'_>; 2] {
-        [&self.td, &self.e]
+    fn weighted<'a>(&'a self, w: &'a [[f64; 5]]) -> (Option<Thickness<'a>>, WeightedSegment<'a>) {
+        match w.split_first_chunk::<4>() {
+            Some((wt, we)) => (Some((wt, &self.t)), (we, &self.e)),
+            None => (None, (w, &self.e)),
+        }
     }
 }
 
@@ -299,9 +313,9 @@ fn per_component(v: &V3) -> [f64; 24] {
 fn b_transverse(pt: &PointRef, r: &[V3; 3], ans: Option<&AnsRows>, b: &mut [[f64; 24]; 3]) {
     if let Some(ar) = ans {
         let (sv, w) = (&pt.sv, &pt.aw);
-        let (e, td) = (&ar.e, &ar.td);
+        let e = &ar.e;
+        b[0] = corner_combination(sv, &ar.t);
         for col in 0..24 {
-            b[0][col] = sv[0] * td[0][col] + sv[1] * td[1][col] + sv[2] * td[2][col] + sv[3] * td[3][col];
             b[1][col] = w[0] * e[0][col] + w[1] * e[1][col];
             b[2][col] = w[2] * e[2][col] + w[3] * e[3][col];
         }
@@ -494,6 +508,91 @@ fn store_xt_y<const F: bool, const W: usize, const UPPER: bool>(
     }
 }
 
+/// The layers' rows of X in the Gram form of the symmetric ANS tangent, layer after layer:
+/// each layer's `points` rows (added) and then its `eas` rows (subtracted), both with `Y = fsym
+/// X`.
+#[derive(Clone, Copy)]
+struct LayerRows<'a> {
+    rows: Rows<'a>,
+    points: usize,
+    eas: usize,
+}
+
+/// `acc += s x^T y` on one `R x C` tile over the rows of `x` and `y` (`s` = 1 or -1).
+#[inline(always)]
+fn tile_add<const F: bool, const R: usize, const C: usize>(
+    acc: &mut [[f64; C]; R],
+    (x, y): (Rows, Rows),
+    s: f64,
+    (i0, j0): (usize, usize),
+) {
+    for (xk, yk) in x.iter().zip(y) {
+        let xv: [f64; R] = array_of(|r| s * xk[i0 + r]);
+        let yv: &[f64; C] = yk[j0..].first_chunk().expect("tile inside the row");
+        for r in 0..R {
+            for c in 0..C {
+                acc[r][c] = madd::<F>(xv[r], yv[c], acc[r][c]);
+            }
+        }
+    }
+}
+
+/// The symmetric ANS tangent's product on one `R x C` tile (see [`store_gram_upper`]).
+#[inline(always)]
+fn gram_tile<const F: bool, const R: usize, const C: usize>(
+    h: &mut [[f64; 24]; 24],
+    a: (Rows, Rows),
+    layers: LayerRows,
+    f: f64,
+    at: (usize, usize),
+) {
+    assert!(at.0 + R <= 24 && at.1 + C <= 24);
+    let mut acc = [[0.0; C]; R];
+    for layer in layers.rows.chunks_exact(layers.points + layers.eas) {
+        let (points, eas) = layer.split_at(layers.points);
+        tile_add::<F, R, C>(&mut acc, (points, points), 1.0, at);
+        tile_add::<F, R, C>(&mut acc, (eas, eas), -1.0, at);
+    }
+    for row in &mut acc {
+        for v in row.iter_mut() {
+            *v *= f;
+        }
+    }
+    tile_add::<F, R, C>(&mut acc, a, 1.0, at);
+    for r in 0..R {
+        h[at.0 + r][at.1..at.1 + C].copy_from_slice(&acc[r]);
+    }
+}
+
+/// The upper column chunks of the symmetric ANS tangent's product, `xa^T ya + f sum_l
+/// (P_l^T P_l - E_l^T E_l)` over the shear-sampling rows `xa` of A with their rows `ya = fsym
+/// D A`, and each layer's points' rows `P_l` and EAS rows `E_l` of X, in the tiles of
+/// [`store_xt_y`] (the entries below them are left as they were).
+#[inline(always)]
+fn store_gram_upper<const F: bool, const W: usize>(
+    h: &mut [[f64; 24]; 24],
+    a: (Rows, Rows),
+    layers: LayerRows,
+    f: f64,
+) {
+    for ib in 0..6 {
+        let i0 = 4 * ib;
+        let mut j0 = i0 / W * W;
+        while j0 < 24 {
+            let width = (24 - j0).min(if W == 4 { 8 } else { 3 * W });
+            let at = (i0, j0);
+            match width {
+                24 => gram_tile::<F, 4, 24>(h, a, layers, f, at),
+                16 => gram_tile::<F, 4, 16>(h, a, layers, f, at),
+                12 => gram_tile::<F, 4, 12>(h, a, layers, f, at),
+                8 => gram_tile::<F, 4, 8>(h, a, layers, f, at),
+                _ => gram_tile::<F, 4, 4>(h, a, layers, f, at),
+            }
+            j0 += width;
+        }
+    }
+}
+
 /// Copies the strict upper triangle onto the lower one.
 #[inline(always)]
 fn mirror_upper(h: &mut [[f64; 24]; 24]) {
@@ -577,6 +676,8 @@ type G5 = [[f64; 24]; 5];
 /// Rows of X or Y, and rows with their EAS weights (one segment of [`weighted_rows`]).
 type Rows<'a> = &'a [[f64; 24]];
 type WeightedSegment<'a> = (&'a [[f64; 5]], Rows<'a>);
+/// The four ANS thickness rows' weights and their combined row (`AnsRows::t`).
+type Thickness<'a> = (&'a [[f64; 5]; 4], &'a [f64; 24]);
 
 /// Where [`weighted_rows`] puts its sum `g`: `g` itself, `f g`, or both.
 struct WeightedOut<'a> {
@@ -585,31 +686,46 @@ struct WeightedOut<'a> {
 }
 
 /// `g = sum_k wg[k]^T x[k]` (5x24) over the rows `x` of the segments and their weights `wg`
-/// (a segment's weights are read in order with its rows), stored as `out` asks (no zeroing
-/// first); in column chunks of two vector widths (10 accumulators).
+/// (a segment's weights are read in order with its rows), and over the ANS thickness rows
+/// `thick` first when given; stored as `out` asks (no zeroing first); in column chunks of two
+/// vector widths (10 accumulators).
 #[inline(always)]
-fn weighted_rows<const F: bool, const W: usize, const S: usize>(segments: [WeightedSegment; S], out: &mut WeightedOut) {
+fn weighted_rows<const F: bool, const W: usize, const S: usize>(
+    thick: Option<Thickness>,
+    segments: [WeightedSegment; S],
+    out: &mut WeightedOut,
+) {
     let step = if W == 4 { 8 } else { W };
     let mut j0 = 0;
     while j0 < 24 {
         if step == 8 {
-            weighted_rows_chunk::<F, 8, S>(&segments, out, j0);
+            weighted_rows_chunk::<F, 8, S>(thick, &segments, out, j0);
         } else {
-            weighted_rows_chunk::<F, W, S>(&segments, out, j0);
+            weighted_rows_chunk::<F, W, S>(thick, &segments, out, j0);
         }
         j0 += step;
     }
 }
 
-/// One `C`-column chunk of [`weighted_rows`], accumulated in registers.
+/// One `C`-column chunk of [`weighted_rows`], accumulated in registers (`C` a multiple of 4).
 #[inline(always)]
 fn weighted_rows_chunk<const F: bool, const C: usize, const S: usize>(
+    thick: Option<Thickness>,
     segments: &[WeightedSegment; S],
     out: &mut WeightedOut,
     j0: usize,
 ) {
-    assert!(j0 + C <= 24);
+    assert!(j0 + C <= 24 && j0.is_multiple_of(4));
     let mut acc = [[0.0; C]; 5];
+    if let Some((wt, t)) = thick {
+        // each chunk of four columns holds one corner's entries only
+        for m in 0..C {
+            let wk = &wt[CHUNK_CORNER[(j0 + m) / 4]];
+            for b in 0..5 {
+                acc[b][m] = wk[b] * t[j0 + m];
+            }
+        }
+    }
     for (wg, x) in segments {
         for (wk, xk) in wg.iter().zip(x.iter()) {
             for b in 0..5 {
@@ -719,7 +835,7 @@ impl AnsResultants {
         let (fz, fans) = (&self.fz, &self.fans);
         for k in 0..4 {
             for d in 0..3 {
-                f[6 * k + 3 + d] += fz[k] * rq.td[k][6 * k + 3 + d];
+                f[6 * k + 3 + d] += fz[k] * rq.t[6 * k + 3 + d];
             }
         }
         for col in 0..24 {
@@ -1176,8 +1292,10 @@ impl<'a> Pass<'a> {
         let pf = &self.er.factors.points[gi];
         if self.sym {
             // X = Z, Y = fsym Z (and the transverse rows without ANS)
+            // (with ANS the product takes Y from X: `store_gram_upper`)
             let fsym = self.data.fsym;
-            z_rows::<F, W>(pf, (&bi, bt), rows3(xs, row), Some((rows3(ys, row), fsym)));
+            let y = (!ans).then(|| (rows3(ys, row), fsym));
+            z_rows::<F, W>(pf, (&bi, bt), rows3(xs, row), y);
             if !ans {
                 *rows3(xs, row + 3) = *bt;
                 mat3_rows::<F>(&pf.ws, fsym, bt, rows3(ys, row + 3));
@@ -1244,22 +1362,24 @@ impl<'a> Pass<'a> {
         let g1 = xs_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
         let (ys_done, ys_rest) = rows.ys.split_at_mut(layer.end);
         let y = ys_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
-        let [qt, qe] = self.rows_q.map_or([&[][..], &[][..]], AnsRows::rows);
-        let segments = |t, e, layer| [(&aw[..aw.len().min(4)], t), (&aw[aw.len().min(4)..], e), (weights, layer)];
-        let x_segments = segments(qt, qe, &xs_done[layer.start..]);
+        let layer_x = &xs_done[layer.start..];
+        let (thick, x_shear) = self.rows_q.map_or((None, (aw, &[][..])), |rq| rq.weighted(aw));
         match (self.sym, self.rows_bar) {
             (true, _) => {
-                let mut out = WeightedOut { g: Some(g1), scaled: Some((y, -self.data.fsym)) };
-                weighted_rows::<F, W, 3>(x_segments, &mut out);
+                let scaled = (!self.ans).then_some((y, -self.data.fsym));
+                let mut out = WeightedOut { g: Some(g1), scaled };
+                weighted_rows::<F, W, 2>(thick, [x_shear, (weights, layer_x)], &mut out);
             }
             (false, Some(rb)) => {
-                weighted_rows::<F, W, 3>(x_segments, &mut WeightedOut { g: Some(g1), scaled: None });
-                let [bt, be] = rb.rows();
-                let y_segments = segments(bt, be, &ys_done[layer.start..]);
-                weighted_rows::<F, W, 3>(y_segments, &mut WeightedOut { g: None, scaled: Some((y, -1.0)) });
+                let mut out = WeightedOut { g: Some(g1), scaled: None };
+                weighted_rows::<F, W, 2>(thick, [x_shear, (weights, layer_x)], &mut out);
+                let (thick_bar, y_shear) = rb.weighted(aw);
+                let y_segments = [y_shear, (weights, &ys_done[layer.start..])];
+                weighted_rows::<F, W, 2>(thick_bar, y_segments, &mut WeightedOut { g: None, scaled: Some((y, -1.0)) });
             }
             (false, None) => {
-                weighted_rows::<F, W, 3>(x_segments, &mut WeightedOut { g: Some(g1), scaled: None });
+                let mut out = WeightedOut { g: Some(g1), scaled: None };
+                weighted_rows::<F, W, 2>(thick, [x_shear, (weights, layer_x)], &mut out);
                 *y = mat5_times::<F>(&fac.eas_mt[l], &rows.gbar, -1.0);
             }
         }
@@ -1349,7 +1469,12 @@ impl<'a> Pass<'a> {
     ) {
         let g0 = if self.ans { 4 } else { 0 };
         let (x, y) = (&rows.xs[g0..end], &rows.ys[g0..end]);
-        if self.sym {
+        if self.sym && self.ans {
+            let a = (&rows.xs[4..8], &rows.ys[4..8]);
+            let eas = if self.eas { 5 } else { 0 };
+            let layers = LayerRows { rows: &rows.xs[8..end], points: self.per_point * self.npl, eas };
+            store_gram_upper::<F, W>(h, a, layers, self.data.fsym);
+        } else if self.sym {
             store_xt_y::<F, W, true>(h, x, y);
         } else {
             store_xt_y::<F, W, false>(h, x, y);
