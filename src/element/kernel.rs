@@ -281,15 +281,44 @@ impl AnsRows {
 }
 
 /// Rows 0-2 (in-plane) of the parametric B-matrix of a nodal field at point `pt`: row c holds
-/// d eps_c / d q evaluated with the field's derivatives `r` at the point.
-#[inline(always)]
-fn b_in_plane(pt: &PointRef, r: &[V3; 3], b: &mut [[f64; 24]; 3]) {
-    let (s0, s1) = (per_node(&pt.s[0]), per_node(&pt.s[1]));
-    let (r0, r1) = (per_component(&r[0]), per_component(&r[1]));
-    for col in 0..24 {
-        b[0][col] = s0[col] * r0[col];
-        b[1][col] = s1[col] * r1[col];
-        b[2][col] = s0[col] * r1[col] + s1[col] * r0[col];
+/// d eps_c / d q evaluated with the field's derivatives `r` at the point. Kept as the factors
+/// of its entries, spread over the 24 columns, so that a product over the rows forms each
+/// chunk of them in registers ([`Self::chunk`]) instead of storing and loading the rows.
+struct InPlane {
+    /// The shape derivatives `s_xi`, `s_eta` per node ([`per_node`]).
+    s: [[f64; 24]; 2],
+    /// The field's derivatives `r_xi`, `r_eta` per component ([`per_component`]).
+    r: [[f64; 24]; 2],
+}
+
+impl InPlane {
+    #[inline(always)]
+    fn new(pt: &PointRef, r: &[V3; 3]) -> Self {
+        InPlane { s: [per_node(&pt.s[0]), per_node(&pt.s[1])], r: [per_component(&r[0]), per_component(&r[1])] }
+    }
+
+    /// The three rows at columns `j0..j0 + W`.
+    #[inline(always)]
+    fn chunk<const W: usize>(&self, j0: usize) -> [[f64; W]; 3] {
+        let ([s0, s1], [r0, r1]) = (&self.s, &self.r);
+        [
+            array_of(|m| s0[j0 + m] * r0[j0 + m]),
+            array_of(|m| s1[j0 + m] * r1[j0 + m]),
+            array_of(|m| s0[j0 + m] * r1[j0 + m] + s1[j0 + m] * r0[j0 + m]),
+        ]
+    }
+
+    /// The three rows in full.
+    #[inline(always)]
+    fn rows(&self) -> Rows3 {
+        let mut b = [[0.0; 24]; 3];
+        for j0 in (0..24).step_by(4) {
+            let c = self.chunk::<4>(j0);
+            for a in 0..3 {
+                b[a][j0..j0 + 4].copy_from_slice(&c[a]);
+            }
+        }
+        b
     }
 }
 
@@ -332,24 +361,26 @@ fn b_transverse(pt: &PointRef, r: &[V3; 3], ans: Option<&AnsRows>, b: &mut [[f64
     }
 }
 
-/// `k += w (a b^T + b a^T)` on the 8x8 scalar matrix, skipping zero rows.
+/// `k += w (a b^T + b a^T)` on the 8x8 scalar matrix, skipping zero rows (from the diagonal
+/// on when `upper`).
 #[inline]
-fn add_sym_outer(k: &mut [[f64; 8]; 8], a: &[f64; 8], b: &[f64; 8], w: f64) {
+fn add_sym_outer(k: &mut [[f64; 8]; 8], (a, b): (&[f64; 8], &[f64; 8]), w: f64, upper: bool) {
     for i in 0..8 {
         if a[i] == 0.0 && b[i] == 0.0 {
             continue;
         }
-        for j in 0..8 {
+        for j in if upper { i } else { 0 }..8 {
             k[i][j] += w * (a[i] * b[j] + b[i] * a[j]);
         }
     }
 }
 
-/// `k += sum_m a[m] b[m]^T` on the 8x8 scalar matrix (`M` rank-one terms).
+/// `k += sum_m a[m] b[m]^T` on the 8x8 scalar matrix (`M` rank-one terms); when `upper`, only
+/// the 4-column chunks that hold entries on or above the diagonal.
 #[inline(always)]
-fn add_outer<const F: bool, const M: usize>(k: &mut [[f64; 8]; 8], a: &[[f64; 8]; M], b: &[[f64; 8]; M]) {
+fn add_outer<const F: bool, const M: usize>(k: &mut [[f64; 8]; 8], a: &[[f64; 8]; M], b: &[[f64; 8]; M], upper: bool) {
     for i in 0..8 {
-        for j in 0..8 {
+        for j in if upper { i / 4 * 4 } else { 0 }..8 {
             let mut v = k[i][j];
             for m in 0..M {
                 v = madd::<F>(a[m][i], b[m][j], v);
@@ -621,17 +652,16 @@ fn rows3(m: &mut [[f64; 24]], k: usize) -> &mut [[f64; 24]; 3] {
 #[inline(always)]
 fn z_rows<const F: bool, const W: usize>(
     pf: &PointFactors,
-    (bi, bt): (&[[f64; 24]; 3], &[[f64; 24]; 3]),
+    (bi, bt): (&InPlane, &[[f64; 24]; 3]),
     x: &mut [[f64; 24]; 3],
     mut y: Option<(&mut [[f64; 24]; 3], f64)>,
 ) {
     let (lt, e) = (&pf.lt, &pf.e);
     for j0 in (0..24).step_by(W) {
         let mut t = [[0.0; W]; 3];
-        let mut v = [[0.0; W]; 3];
+        let mut v = bi.chunk::<W>(j0);
         for k in 0..3 {
             t[k].copy_from_slice(&bt[k][j0..j0 + W]);
-            v[k].copy_from_slice(&bi[k][j0..j0 + W]);
         }
         for a in 0..3 {
             for k in 0..3 {
@@ -854,14 +884,15 @@ struct Geometric {
 
 impl Geometric {
     /// The compatible parts sum_c S_c A_c at one point as rank-one terms s_m (sum_n S_mn s_n)^T
-    /// (`t`: the stresses times the point weight and ck).
+    /// (`t`: the stresses times the point weight and ck); `upper`: the parts on and above the
+    /// diagonal suffice (a symmetric tangent, see [`Self::finish`]).
     #[inline(always)]
-    fn add<const F: bool>(&mut self, t: &[f64; 6], pt: &PointRef, ans: bool) {
+    fn add<const F: bool>(&mut self, t: &[f64; 6], pt: &PointRef, ans: bool, upper: bool) {
         let s = &pt.s;
         if ans {
             let v: [[f64; 8]; 2] =
                 [array_of(|j| t[0] * s[0][j] + t[2] * s[1][j]), array_of(|j| t[1] * s[1][j] + t[2] * s[0][j])];
-            add_outer::<F, _>(&mut self.k8, &[s[0], s[1]], &v);
+            add_outer::<F, _>(&mut self.k8, &[s[0], s[1]], &v, upper);
             self.ans.add(t, pt);
         } else {
             let v: [[f64; 8]; 3] = [
@@ -869,7 +900,7 @@ impl Geometric {
                 array_of(|j| t[1] * s[1][j] + t[2] * s[0][j] + t[5] * s[2][j]),
                 array_of(|j| t[3] * s[2][j] + t[4] * s[0][j] + t[5] * s[1][j]),
             ];
-            add_outer::<F, _>(&mut self.k8, s, &v);
+            add_outer::<F, _>(&mut self.k8, s, &v, upper);
         }
     }
 
@@ -885,10 +916,10 @@ impl Geometric {
             for k in 0..4 {
                 k8[2 * k + 1][2 * k + 1] += kz[k] * 0.25 * c * c;
             }
-            add_sym_outer(k8, &a[0][0], &a[0][2], kans[0]);
-            add_sym_outer(k8, &a[1][0], &a[1][2], kans[1]);
-            add_sym_outer(k8, &a[2][1], &a[2][2], kans[2]);
-            add_sym_outer(k8, &a[3][1], &a[3][2], kans[3]);
+            add_sym_outer(k8, (&a[0][0], &a[0][2]), kans[0], upper);
+            add_sym_outer(k8, (&a[1][0], &a[1][2]), kans[1], upper);
+            add_sym_outer(k8, (&a[2][1], &a[2][2]), kans[2], upper);
+            add_sym_outer(k8, (&a[3][1], &a[3][2]), kans[3], upper);
         }
         for i in 0..8 {
             for j in if upper { i } else { 0 }..8 {
@@ -1269,8 +1300,7 @@ impl<'a> Pass<'a> {
     ) {
         let (ans, nip) = (self.ans, self.nip);
         let TangentRows { xs, ys, bt: bts, gbar } = rows;
-        let mut bi = [[0.0; 24]; 3];
-        b_in_plane(pt, &st.r, &mut bi);
+        let bi = InPlane::new(pt, &st.r);
         // the transverse rows: with ANS those of the point's in-plane position (of q at
         // 0..3 nip, of qbar after), set at the first layer's points; without, the point's
         let pos = 3 * (ip % nip);
@@ -1314,15 +1344,14 @@ impl<'a> Pass<'a> {
         &self,
         (pt, pf): (&PointRef, &PointFactors),
         st: &PointState,
-        (bi, bt, bt_bar): (&Rows3, &Rows3, Option<&Rows3>),
+        (bi, bt, bt_bar): (&InPlane, &Rows3, Option<&Rows3>),
         (xs, ys, gbar): (&mut [[f64; 24]], &mut [[f64; 24]], &mut G5),
         row: usize,
     ) {
         let (fsym, kd) = (self.data.fsym, self.data.kd);
         let (r, rd) = (&st.r, &st.rd);
         let rbar: [V3; 3] = array_of(|m| array_of(|d| fsym * r[m][d] + kd * rd[m][d]));
-        let mut bi_bar = [[0.0; 24]; 3];
-        b_in_plane(pt, &rbar, &mut bi_bar);
+        let bi_bar = InPlane::new(pt, &rbar);
         let bt_own;
         let bt_bar = match bt_bar {
             Some(rows) => rows,
@@ -1341,7 +1370,7 @@ impl<'a> Pass<'a> {
             mat3_rows::<F>(&pf.ws, 1.0, bt_bar, rows3(ys, row + 3));
             if self.eas {
                 // (with ANS Gbar follows from the rows of Y, as G1 from those of X)
-                add_cgt_b::<F>(gbar, &pt.cg_par, bbar_rows, pt.w);
+                add_cgt_b::<F>(gbar, &pt.cg_par, (&bi_bar.rows(), bt_bar), pt.w);
             }
         }
     }
@@ -1433,7 +1462,7 @@ impl<'a> Pass<'a> {
             if H {
                 let w = pt.w * self.ck;
                 let t: [f64; 6] = array_of(|a| w * st[a]);
-                sums.geo.add::<F>(&t, pt, ans);
+                sums.geo.add::<F>(&t, pt, ans, self.sym);
             }
         }
         energy
