@@ -24,8 +24,8 @@
 //!   zeroing first). The four corner thickness rows of `A` have three entries each and are
 //!   added apart.
 //! - Undamped, or with the symmetric tangent, the result is symmetric: only the vector-width
-//!   column chunks on and above the diagonal are accumulated, and mirrored once per element.
-//!   With ANS it is also a Gram form there: `Y = fsym X` on the points' rows and `-fsym X` on
+//!   column chunks on and above the diagonal are accumulated, and mirrored once per element
+//!   unless the caller reads the upper triangle only (the assembly). With ANS it is also a Gram form there: `Y = fsym X` on the points' rows and `-fsym X` on
 //!   the EAS rows, so those rows of Y are not stored, and the product takes `fsym (Z^T Z -
 //!   G1^T G1)` from X alone, scaled once per entry ([`store_gram_upper`]).
 //! - The ANS rows of B at every point combine 8 per-element vectors (4 corner thickness vectors,
@@ -83,7 +83,8 @@ struct PositionParts {
 #[derive(Clone, Debug, Default)]
 struct TangentRows {
     /// The factored rows of the points, the ANS rows and the layers' EAS coupling rows (`xs`),
-    /// and their material products (`ys`).
+    /// and their material products (`ys`; for the symmetric tangent with ANS only those of the
+    /// ANS rows: the product takes the others from `xs`, see [`store_gram_upper`]).
     xs: Vec<[f64; 24]>,
     ys: Vec<[f64; 24]>,
     /// With ANS: the transverse B rows of each in-plane position, of q and of qbar.
@@ -597,8 +598,9 @@ fn gram_tile<const F: bool, const R: usize, const C: usize>(
 
 /// The upper column chunks of the symmetric ANS tangent's product, `xa^T ya + f sum_l
 /// (P_l^T P_l - E_l^T E_l)` over the shear-sampling rows `xa` of A with their rows `ya = fsym
-/// D A`, and each layer's points' rows `P_l` and EAS rows `E_l` of X, in the tiles of
-/// [`store_xt_y`] (the entries below them are left as they were).
+/// D A` (`a`), and each layer's points' rows `P_l` and EAS rows `E_l` of X, in the tiles of
+/// [`store_xt_y`] (the entries below them are left as they were; the thickness rows of A are
+/// added apart, `AnsRows::add_thickness_rows`).
 #[inline(always)]
 fn store_gram_upper<const F: bool, const W: usize>(
     h: &mut [[f64; 24]; 24],
