@@ -27,7 +27,7 @@
 //!   column chunks on and above the diagonal are accumulated, and mirrored once per element
 //!   unless the caller reads the upper triangle only (the assembly). With ANS it is also a Gram form there: `Y = fsym X` on the points' rows and `-fsym X` on
 //!   the EAS rows, so those rows of Y are not stored, and the product takes `fsym (Z^T Z -
-//!   G1^T G1)` from X alone, scaled once per entry ([`store_gram_upper`]).
+//!   G1^T G1)` from X alone, scaled once per entry ([`gram_tile`]).
 //! - The ANS rows of B at every point combine 8 per-element vectors (4 corner thickness vectors,
 //!   4 shear-sampling rows); they are built once per element (`AnsRows`) and each point only
 //!   weighs them by its in-plane position, once per position. Each extra ply therefore costs
@@ -84,7 +84,7 @@ struct PositionParts {
 struct TangentRows {
     /// The factored rows of the points, the ANS rows and the layers' EAS coupling rows (`xs`),
     /// and their material products (`ys`; for the symmetric tangent with ANS only those of the
-    /// ANS rows: the product takes the others from `xs`, see [`store_gram_upper`]).
+    /// ANS rows: the product takes the others from `xs`, see [`gram_tile`]).
     xs: Vec<[f64; 24]>,
     ys: Vec<[f64; 24]>,
     /// With ANS: the transverse B rows of each in-plane position, of q and of qbar.
@@ -493,8 +493,7 @@ fn gemm_tile<const F: bool, const R: usize, const C: usize>(
     h: &mut [[f64; 24]; 24],
     x: &[[f64; 24]],
     y: &[[f64; 24]],
-    i0: usize,
-    j0: usize,
+    (i0, j0): (usize, usize),
 ) {
     assert!(i0 + R <= 24 && j0 + C <= 24);
     let mut acc = [[0.0; C]; R];
@@ -511,33 +510,33 @@ fn gemm_tile<const F: bool, const R: usize, const C: usize>(
     }
 }
 
-/// `h = x^T y` over the rows of `x` and `y` (each K x 24), in 4-row tiles of up to two vector
-/// widths `W` with AVX2 (8 accumulators, so none spill from the 16 registers) and three with
-/// AVX-512 (12 of 32). Every entry is stored, so `h` needs no zeroing first. `UPPER`: only the
+/// Stores a product to the 24x24 `h` in 4-row tiles of up to two vector widths `W` with AVX2 (8
+/// accumulators, so none spill from the 16 registers) and three with AVX-512 (12 of 32):
+/// `$tile::<F, 4, C>(h, args.., (i0, j0))` for each tile of `C` columns at row `i0` and column
+/// `j0`. Every entry is stored, so `h` needs no zeroing first. With `upper`: only the
 /// `W`-column chunks that hold entries on or above the diagonal (a symmetric result; the
 /// entries below them are left as they were, for `mirror_upper` to set once per element or for
-/// a caller that reads the upper triangle only).
-#[inline(always)]
-fn store_xt_y<const F: bool, const W: usize, const UPPER: bool>(
-    h: &mut [[f64; 24]; 24],
-    x: &[[f64; 24]],
-    y: &[[f64; 24]],
-) {
-    for ib in 0..6 {
-        let i0 = 4 * ib;
-        let mut j0 = if UPPER { i0 / W * W } else { 0 };
-        while j0 < 24 {
-            let width = (24 - j0).min(if W == 4 { 8 } else { 3 * W });
-            match width {
-                24 => gemm_tile::<F, 4, 24>(h, x, y, i0, j0),
-                16 => gemm_tile::<F, 4, 16>(h, x, y, i0, j0),
-                12 => gemm_tile::<F, 4, 12>(h, x, y, i0, j0),
-                8 => gemm_tile::<F, 4, 8>(h, x, y, i0, j0),
-                _ => gemm_tile::<F, 4, 4>(h, x, y, i0, j0),
+/// a caller that reads the upper triangle only). A macro, so that each tile's call is one with
+/// constant widths in the caller's copy (a shared walk over a tile trait measured 1.04x slower).
+macro_rules! store_tiles {
+    ($w:expr, $upper:expr, $tile:ident($h:expr $(, $arg:expr)*)) => {
+        for ib in 0..6 {
+            let i0 = 4 * ib;
+            let mut j0 = if $upper { i0 / $w * $w } else { 0 };
+            while j0 < 24 {
+                let width = (24 - j0).min(if $w == 4 { 8 } else { 3 * $w });
+                let at = (i0, j0);
+                match width {
+                    24 => $tile::<F, 4, 24>($h $(, $arg)*, at),
+                    16 => $tile::<F, 4, 16>($h $(, $arg)*, at),
+                    12 => $tile::<F, 4, 12>($h $(, $arg)*, at),
+                    8 => $tile::<F, 4, 8>($h $(, $arg)*, at),
+                    _ => $tile::<F, 4, 4>($h $(, $arg)*, at),
+                }
+                j0 += width;
             }
-            j0 += width;
         }
-    }
+    };
 }
 
 /// The layers' rows of X in the Gram form of the symmetric ANS tangent, layer after layer:
@@ -569,7 +568,10 @@ fn tile_add<const F: bool, const R: usize, const C: usize>(
     }
 }
 
-/// The symmetric ANS tangent's product on one `R x C` tile (see [`store_gram_upper`]).
+/// The symmetric ANS tangent's product on one `R x C` tile: `xa^T ya + f sum_l (P_l^T P_l -
+/// E_l^T E_l)` over the shear-sampling rows `xa` of A with their rows `ya = fsym D A` (`a`),
+/// and each layer's points' rows `P_l` and EAS rows `E_l` of X (`layers`), with `f = fsym`
+/// (the thickness rows of A are added apart, `AnsRows::add_thickness_rows`).
 #[inline(always)]
 fn gram_tile<const F: bool, const R: usize, const C: usize>(
     h: &mut [[f64; 24]; 24],
@@ -593,36 +595,6 @@ fn gram_tile<const F: bool, const R: usize, const C: usize>(
     tile_add::<F, R, C>(&mut acc, a, 1.0, at);
     for r in 0..R {
         h[at.0 + r][at.1..at.1 + C].copy_from_slice(&acc[r]);
-    }
-}
-
-/// The upper column chunks of the symmetric ANS tangent's product, `xa^T ya + f sum_l
-/// (P_l^T P_l - E_l^T E_l)` over the shear-sampling rows `xa` of A with their rows `ya = fsym
-/// D A` (`a`), and each layer's points' rows `P_l` and EAS rows `E_l` of X, in the tiles of
-/// [`store_xt_y`] (the entries below them are left as they were; the thickness rows of A are
-/// added apart, `AnsRows::add_thickness_rows`).
-#[inline(always)]
-fn store_gram_upper<const F: bool, const W: usize>(
-    h: &mut [[f64; 24]; 24],
-    a: (Rows, Rows),
-    layers: LayerRows,
-    f: f64,
-) {
-    for ib in 0..6 {
-        let i0 = 4 * ib;
-        let mut j0 = i0 / W * W;
-        while j0 < 24 {
-            let width = (24 - j0).min(if W == 4 { 8 } else { 3 * W });
-            let at = (i0, j0);
-            match width {
-                24 => gram_tile::<F, 4, 24>(h, a, layers, f, at),
-                16 => gram_tile::<F, 4, 16>(h, a, layers, f, at),
-                12 => gram_tile::<F, 4, 12>(h, a, layers, f, at),
-                8 => gram_tile::<F, 4, 8>(h, a, layers, f, at),
-                _ => gram_tile::<F, 4, 4>(h, a, layers, f, at),
-            }
-            j0 += width;
-        }
     }
 }
 
@@ -1324,7 +1296,7 @@ impl<'a> Pass<'a> {
         let pf = &self.er.factors.points[gi];
         if self.sym {
             // X = Z, Y = fsym Z (and the transverse rows without ANS)
-            // (with ANS the product takes Y from X: `store_gram_upper`)
+            // (with ANS the product takes Y from X: `gram_tile`)
             let fsym = self.data.fsym;
             let y = (!ans).then(|| (rows3(ys, row), fsym));
             z_rows::<F, W>(pf, (&bi, bt), rows3(xs, row), y);
@@ -1504,11 +1476,11 @@ impl<'a> Pass<'a> {
             let a = (&rows.xs[4..8], &rows.ys[4..8]);
             let eas = if self.eas { 5 } else { 0 };
             let layers = LayerRows { rows: &rows.xs[8..end], points: self.per_point * self.npl, eas };
-            store_gram_upper::<F, W>(h, a, layers, self.data.fsym);
+            store_tiles!(W, true, gram_tile(h, a, layers, self.data.fsym));
         } else if self.sym {
-            store_xt_y::<F, W, true>(h, x, y);
+            store_tiles!(W, true, gemm_tile(h, x, y));
         } else {
-            store_xt_y::<F, W, false>(h, x, y);
+            store_tiles!(W, false, gemm_tile(h, x, y));
         }
         if let Some(rq) = self.rows_q {
             rq.add_thickness_rows::<F>(h, &rows.ys[..4], self.sym);
