@@ -25,9 +25,10 @@
 //!   added apart.
 //! - Undamped, or with the symmetric tangent, the result is symmetric: only the vector-width
 //!   column chunks on and above the diagonal are accumulated, and mirrored once per element
-//!   unless the caller reads the upper triangle only (the assembly). With ANS it is also a Gram form there: `Y = fsym X` on the points' rows and `-fsym X` on
-//!   the EAS rows, so those rows of Y are not stored, and the product takes `fsym (Z^T Z -
-//!   G1^T G1)` from X alone, scaled once per entry ([`gram_tile`]).
+//!   unless the caller reads the upper triangle only (the assembly). With ANS it is also a Gram
+//!   form there: `Y = fsym X` on the points' rows and `-fsym X` on the EAS rows, so those rows
+//!   of Y are not stored, and the product takes `fsym (Z^T Z - G1^T G1)` from X alone, scaled
+//!   once per entry ([`gram_tile`]).
 //! - The ANS rows of B at every point combine 8 per-element vectors (4 corner thickness vectors,
 //!   4 shear-sampling rows); they are built once per element (`AnsRows`) and each point only
 //!   weighs them by its in-plane position, once per position. Each extra ply therefore costs
@@ -711,7 +712,7 @@ fn weighted_rows<const F: bool, const W: usize, const S: usize>(
     }
 }
 
-/// One `C`-column chunk of [`weighted_rows`], accumulated in registers (`C` a multiple of 4).
+/// One `C`-column chunk of [`weighted_rows`], accumulated in registers.
 #[inline(always)]
 fn weighted_rows_chunk<const F: bool, const C: usize, const S: usize>(
     thick: Option<Thickness>,
@@ -719,10 +720,10 @@ fn weighted_rows_chunk<const F: bool, const C: usize, const S: usize>(
     out: &mut WeightedOut,
     j0: usize,
 ) {
-    assert!(j0 + C <= 24 && j0.is_multiple_of(4));
+    assert!(j0 + C <= 24);
     let mut acc = [[0.0; C]; 5];
     if let Some((wt, t)) = thick {
-        // each chunk of four columns holds one corner's entries only
+        // each column's entry belongs to the corner of its chunk of four
         for m in 0..C {
             let wk = &wt[CHUNK_CORNER[(j0 + m) / 4]];
             for b in 0..5 {
@@ -1367,24 +1368,18 @@ impl<'a> Pass<'a> {
         let y = ys_rest.first_chunk_mut::<5>().expect("workspace sized for the element's rows");
         let layer_x = &xs_done[layer.start..];
         let (thick, x_shear) = self.rows_q.map_or((None, (aw, &[][..])), |rq| rq.weighted(aw));
+        // G1, and Y = -fsym G1 with it when symmetric without ANS (with ANS the product takes
+        // these rows of Y from X)
+        let scaled = (self.sym && !self.ans).then_some((&mut *y, -self.data.fsym));
+        weighted_rows::<F, W, 2>(thick, [x_shear, (weights, layer_x)], &mut WeightedOut { g: Some(g1), scaled });
         match (self.sym, self.rows_bar) {
-            (true, _) => {
-                let scaled = (!self.ans).then_some((y, -self.data.fsym));
-                let mut out = WeightedOut { g: Some(g1), scaled };
-                weighted_rows::<F, W, 2>(thick, [x_shear, (weights, layer_x)], &mut out);
-            }
+            (true, _) => {}
             (false, Some(rb)) => {
-                let mut out = WeightedOut { g: Some(g1), scaled: None };
-                weighted_rows::<F, W, 2>(thick, [x_shear, (weights, layer_x)], &mut out);
                 let (thick_bar, y_shear) = rb.weighted(aw);
                 let y_segments = [y_shear, (weights, &ys_done[layer.start..])];
                 weighted_rows::<F, W, 2>(thick_bar, y_segments, &mut WeightedOut { g: None, scaled: Some((y, -1.0)) });
             }
-            (false, None) => {
-                let mut out = WeightedOut { g: Some(g1), scaled: None };
-                weighted_rows::<F, W, 2>(thick, [x_shear, (weights, layer_x)], &mut out);
-                *y = mat5_times::<F>(&fac.eas_mt[l], &rows.gbar, -1.0);
-            }
+            (false, None) => *y = mat5_times::<F>(&fac.eas_mt[l], &rows.gbar, -1.0),
         }
     }
 
